@@ -1,0 +1,236 @@
+"""Command line: ``bemdem run | check | examples | show``.
+
+Errors that are the user's (:class:`bemdem.errors.BemdemError`) are printed in red on
+stderr without a traceback and exit with code 2; anything else is an internal error
+(exit code 1, traceback only with ``BEMDEM_DEBUG=1``).
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import os
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from bemdem import __version__
+from bemdem.errors import BemdemError
+
+__all__ = ["app", "main"]
+
+EXIT_FAILED = 1
+EXIT_USER_ERROR = 2
+
+app = typer.Typer(
+    name="bemdem",
+    help="2D geotechnical simulation: boundary elements (discrete elements to come).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+# Consoles look up sys.stdout / sys.stderr at each write, so test runners can capture them.
+out = Console(highlight=False)
+err = Console(stderr=True, highlight=False)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _error(message: str) -> None:
+    err.print(Text(message, style="red"), soft_wrap=True)
+
+
+def _guarded(func: F) -> F:
+    """Turn exceptions into messages and exit codes (see module docstring)."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except (typer.Exit, typer.Abort, typer.TyperException, KeyboardInterrupt):
+            raise
+        except BemdemError as exc:
+            _error(f"error: {exc}")
+            raise typer.Exit(EXIT_USER_ERROR) from None
+        except Exception as exc:
+            _error(f"internal error: {type(exc).__name__}: {exc}")
+            if os.environ.get("BEMDEM_DEBUG") == "1":
+                err.print(Text(traceback.format_exc().rstrip()), soft_wrap=True)
+            else:
+                err.print(
+                    Text("(set BEMDEM_DEBUG=1 for the traceback)", style="dim"), soft_wrap=True
+                )
+            raise typer.Exit(EXIT_FAILED) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _version(value: bool) -> None:
+    if value:
+        out.print(f"bemdem {__version__}", markup=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", help="Show the version and exit.", callback=_version, is_eager=True
+        ),
+    ] = False,
+) -> None:
+    """2D geotechnical simulation: boundary elements (discrete elements to come)."""
+
+
+ModelArg = Annotated[
+    str | None,
+    typer.Argument(
+        metavar="MODEL",
+        help="Model YAML file or built-in example name (default: the kirsch example).",
+        show_default=False,
+    ),
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="KEY=VALUE",
+        help="Override a value, e.g. --set subdomains.rock.boundary.0.size=0.1 (repeatable).",
+        show_default=False,
+    ),
+]
+
+
+def _scalar(value: Any) -> bool:
+    return value is None or isinstance(value, str | int | float | bool)
+
+
+@app.command()
+@_guarded
+def run(
+    model: ModelArg = None,
+    out_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            metavar="DIR",
+            help="Output folder (default: ./bemdem-out/<model name>).",
+            show_default=False,
+        ),
+    ] = None,
+    set_: SetOpt = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")] = False,
+) -> None:
+    """Run a model and write its outputs."""
+    from bemdem.model.load import load_model
+
+    m = load_model(model, set_ or ())
+    target = out_dir if out_dir is not None else Path("bemdem-out") / m.name
+    from bemdem.runner import run_model
+
+    summary = run_model(m, out_dir=target, quiet=quiet)
+    if not isinstance(summary, dict):
+        summary = {}
+    status = summary.get("status", "ok")
+    if not quiet:
+        out.print(Text(f"outputs in {target}"), soft_wrap=True)
+        table = Table(title=f"summary of {m.name}", show_header=True)
+        table.add_column("key")
+        table.add_column("value")
+        for key, value in summary.items():
+            if _scalar(value):
+                table.add_row(Text(str(key)), Text("null" if value is None else str(value)))
+        out.print(table)
+    if status == "failed":
+        _error(f"run failed: {summary.get('message', 'no message')}")
+        raise typer.Exit(EXIT_FAILED)
+
+
+@app.command()
+@_guarded
+def check(
+    model: Annotated[
+        str, typer.Argument(metavar="MODEL", help="Model YAML file or built-in example name.")
+    ],
+    set_: SetOpt = None,
+) -> None:
+    """Validate a model without running it."""
+    from bemdem.model.load import load_model
+
+    m = load_model(model, set_ or ())
+    notes: list[str] = []
+    check_model = _optional_check_model()
+    if check_model is not None:
+        notes = list(check_model(m) or [])
+    for note in notes:
+        out.print(Text(f"note: {note}"), soft_wrap=True)
+    n_cond = sum(len(getattr(s, "conditions", [])) for s in m.subdomains.values())
+    out.print(
+        Text(
+            f"ok: {m.name}: {len(m.materials)} material(s), {len(m.subdomains)} subdomain(s), "
+            f"{n_cond} condition(s), {len(m.interfaces)} interface(s), {len(notes)} note(s)",
+            style="green",
+        ),
+        soft_wrap=True,
+    )
+
+
+def _optional_check_model() -> Callable[[Any], Any] | None:
+    """``bemdem.model.build.check_model`` if that module and function exist."""
+    name = "bemdem.model.build"
+    try:
+        module = importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name == name:
+            return None
+        raise
+    func = getattr(module, "check_model", None)
+    return func if callable(func) else None
+
+
+@app.command()
+@_guarded
+def examples() -> None:
+    """List the built-in examples."""
+    from bemdem.model import load
+
+    items = load.list_examples()
+    if not items:
+        out.print(Text(f"no built-in examples in {load.EXAMPLES_DIR}"), soft_wrap=True)
+        return
+    table = Table(title="built-in examples")
+    table.add_column("name")
+    table.add_column("description")
+    for name, description in items:
+        table.add_row(Text(name), Text(description))
+    out.print(table)
+    out.print(Text("run one with: bemdem run NAME; see it with: bemdem show NAME"), soft_wrap=True)
+
+
+@app.command()
+@_guarded
+def show(
+    name: Annotated[str, typer.Argument(metavar="NAME", help="Built-in example name.")],
+) -> None:
+    """Print the YAML text of a built-in example."""
+    from bemdem.model.load import example_text
+
+    text = example_text(name)
+    typer.echo(text, nl=not text.endswith("\n"))
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app(prog_name="bemdem")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

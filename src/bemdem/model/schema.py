@@ -1,0 +1,615 @@
+"""Pydantic schema of the YAML model file.
+
+Every model forbids unknown keys. Lengths are in metres, stresses and moduli in pascals,
+tension is positive. Checks that need more than one field (a material's Poisson ratio
+against ``plane``, a subdomain's material, condition names, interfaces) are raised as
+pydantic validation errors located at the offending key, so that
+:func:`bemdem.model.load.load_model` reports them like any other key error.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from typing import Annotated, Any, ClassVar, Literal, Union
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic.types import AllowInfNan
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+__all__ = [
+    "Number",
+    "Point",
+    "Material",
+    "InsituStress",
+    "PolygonCurve",
+    "CircleSpec",
+    "CircleCurve",
+    "Curve",
+    "Condition",
+    "BemSubdomain",
+    "Subdomain",
+    "Interface",
+    "Probe",
+    "Output",
+    "KirschReference",
+    "LameReference",
+    "Reference",
+    "Model",
+    "CHECK_ERROR_TYPE",
+]
+
+#: pydantic error type of the cross-field checks written here.
+CHECK_ERROR_TYPE = "bemdem_check"
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9._-]+$")
+
+
+def _reject_bool(value: Any) -> Any:
+    # YAML turns `yes`/`true` into bools, and pydantic would quietly read them as 1.0 / 0.0.
+    if isinstance(value, bool):
+        raise ValueError("expected a number, not a boolean")
+    return value
+
+
+#: A finite float; ints and numeric strings such as ``"1e9"`` are accepted, booleans are not.
+Number = Annotated[float, BeforeValidator(_reject_bool), AllowInfNan(False)]
+
+#: A point ``(x, y)`` in metres.
+Point = tuple[Number, Number]
+
+
+def _problem(loc: tuple[str | int, ...], message: str, value: Any) -> InitErrorDetails:
+    return InitErrorDetails(
+        type=PydanticCustomError(CHECK_ERROR_TYPE, "{detail}", {"detail": message}),
+        loc=loc,
+        input=value,
+    )
+
+
+def _raise_problems(title: str, problems: list[InitErrorDetails]) -> None:
+    # A ValidationError raised inside a validator is merged into the outer one with its
+    # locations prefixed, so each problem is reported at its own key.
+    if problems:
+        raise ValidationError.from_exception_data(title, problems)
+
+
+def _on_key(data: Any) -> Any:
+    # YAML 1.1 (PyYAML's safe_load) reads the bare key `on` as the boolean True.
+    if isinstance(data, dict) and True in data and "on" not in data:
+        data = {("on" if k is True else k): v for k, v in data.items()}
+    return data
+
+
+def _join(names: Iterable[str]) -> str:
+    names = sorted(names)
+    return ", ".join(repr(n) for n in names) if names else "(none)"
+
+
+class _Strict(BaseModel):
+    """Base of every schema model: unknown keys are rejected."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+# --------------------------------------------------------------------------- materials
+
+
+class Material(_Strict):
+    """Linear elastic isotropic material.
+
+    The admissible range of ``nu`` depends on ``Model.plane`` and is checked by
+    :class:`Model`: ``-1 < nu < 0.5`` in plane strain, ``-1 < nu <= 0.5`` in plane stress.
+    """
+
+    E: Number = Field(gt=0, description="Young's modulus in Pa (> 0).")
+    nu: Number = Field(description="Poisson's ratio (range depends on `plane`).")
+    density: Number | None = Field(
+        default=None, gt=0, description="Mass density in kg/m^3 (> 0), optional."
+    )
+
+
+class InsituStress(_Strict):
+    """Uniform initial (far-field) stress, tension positive, in Pa."""
+
+    sxx: Number = Field(default=0.0, description="Initial normal stress sigma_xx in Pa.")
+    syy: Number = Field(default=0.0, description="Initial normal stress sigma_yy in Pa.")
+    sxy: Number = Field(default=0.0, description="Initial shear stress sigma_xy in Pa.")
+
+
+# --------------------------------------------------------------------------- boundary
+
+
+class PolygonCurve(_Strict):
+    """Closed polygonal boundary curve.
+
+    Edge ``k`` runs from vertex ``k`` to vertex ``k + 1``; the closing edge (last vertex
+    back to the first) is the last edge, so a polygon of ``n`` vertices has ``n`` edges.
+    Use :meth:`edge_names` rather than ``names``/``name`` to get the name of each edge.
+    """
+
+    polygon: list[Point] = Field(
+        min_length=3, description="Vertices [x, y] in m; closed automatically (>= 3)."
+    )
+    names: list[str] | None = Field(
+        default=None, description="One name per edge (edge k from vertex k to k+1)."
+    )
+    name: str | None = Field(default=None, description="One name for all edges.")
+    element: Literal["quadratic", "linear"] = Field(
+        default="quadratic", description="Boundary element type."
+    )
+    size: Number | None = Field(
+        default=None, gt=0, description="Target element length in m (None: builder chooses)."
+    )
+
+    default_name: ClassVar[str] = "boundary"
+
+    @model_validator(mode="after")
+    def _check(self) -> PolygonCurve:
+        problems: list[InitErrorDetails] = []
+        n = len(self.polygon)
+        if self.names is not None and self.name is not None:
+            problems.append(
+                _problem(
+                    ("names",),
+                    "give either `names` (one per edge) or `name` (all edges), not both",
+                    self.names,
+                )
+            )
+        elif self.names is not None and len(self.names) != n:
+            problems.append(
+                _problem(
+                    ("names",),
+                    f"needs one name per edge: the polygon has {n} edges "
+                    f"but {len(self.names)} names are given",
+                    self.names,
+                )
+            )
+        if self.polygon[0] == self.polygon[-1]:
+            problems.append(
+                _problem(
+                    ("polygon", n - 1),
+                    "the last vertex repeats the first; polygons are closed automatically, "
+                    "drop the last vertex",
+                    list(self.polygon[-1]),
+                )
+            )
+        else:
+            for k in range(n - 1):
+                if self.polygon[k] == self.polygon[k + 1]:
+                    problems.append(
+                        _problem(
+                            ("polygon", k + 1),
+                            f"vertex {k + 1} repeats vertex {k} (zero-length edge)",
+                            list(self.polygon[k + 1]),
+                        )
+                    )
+        for k, edge_name in enumerate(self.names or []):
+            if not edge_name:
+                problems.append(_problem(("names", k), "edge names must not be empty", edge_name))
+        if self.name is not None and not self.name:
+            problems.append(_problem(("name",), "must not be empty", self.name))
+        _raise_problems("PolygonCurve", problems)
+        return self
+
+    def edge_names(self) -> list[str]:
+        """Name of each edge, in edge order.
+
+        Returns
+        -------
+        list of str
+            ``len(polygon)`` names; from ``names``, else ``name`` repeated, else
+            ``"boundary"`` repeated.
+        """
+        if self.names is not None:
+            return list(self.names)
+        return [self.name or self.default_name] * len(self.polygon)
+
+
+class CircleSpec(_Strict):
+    """Centre and radius of a circular boundary curve."""
+
+    center: Point = Field(description="Centre [x, y] in m.")
+    radius: Number = Field(gt=0, description="Radius in m (> 0).")
+
+
+class CircleCurve(_Strict):
+    """Circular boundary curve, one named edge."""
+
+    circle: CircleSpec = Field(description="Centre and radius of the circle.")
+    name: str = Field(default="circle", min_length=1, description="Name of the circle's edge.")
+    element: Literal["quadratic", "linear"] = Field(
+        default="quadratic", description="Boundary element type."
+    )
+    size: Number | None = Field(
+        default=None, gt=0, description="Target element length in m (None: builder chooses)."
+    )
+
+    def edge_names(self) -> list[str]:
+        """Name of the single edge, as a one-element list (same API as PolygonCurve).
+
+        Returns
+        -------
+        list of str
+            ``[name]``.
+        """
+        return [self.name]
+
+
+def _curve_kind(value: Any) -> str | None:
+    if isinstance(value, PolygonCurve):
+        return "polygon"
+    if isinstance(value, CircleCurve):
+        return "circle"
+    if isinstance(value, dict):
+        kinds = [k for k in ("polygon", "circle") if k in value]
+        if len(kinds) == 1:
+            return kinds[0]
+    return None
+
+
+#: A boundary curve, told apart by its ``polygon`` or ``circle`` key.
+Curve = Annotated[
+    Union[Annotated[PolygonCurve, Tag("polygon")], Annotated[CircleCurve, Tag("circle")]],  # noqa: UP007
+    Discriminator(
+        _curve_kind,
+        custom_error_type="curve_kind",
+        custom_error_message="a boundary curve needs exactly one of the keys `polygon` or `circle`",
+    ),
+]
+
+
+# --------------------------------------------------------------------------- conditions
+
+
+class Condition(_Strict):
+    """Boundary condition on every edge carrying the name ``on``.
+
+    Exactly one of ``traction``, ``displacement`` and ``pressure`` is given. A
+    displacement component that is ``None`` is left free.
+    """
+
+    on: str = Field(description="Edge name the condition applies to.")
+    traction: tuple[Number, Number] | None = Field(
+        default=None, description="Prescribed traction [tx, ty] in Pa."
+    )
+    displacement: tuple[Number | None, Number | None] | None = Field(
+        default=None, description="Prescribed displacement [ux, uy] in m; null = free."
+    )
+    pressure: Number | None = Field(
+        default=None, description="Normal pressure in Pa, positive pushing into the region."
+    )
+
+    KINDS: ClassVar[tuple[str, ...]] = ("traction", "displacement", "pressure")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fix_on(cls, data: Any) -> Any:
+        return _on_key(data)
+
+    @model_validator(mode="after")
+    def _check(self) -> Condition:
+        given = [k for k in self.KINDS if getattr(self, k) is not None]
+        problems: list[InitErrorDetails] = []
+        if not given:
+            problems.append(
+                _problem((), "needs exactly one of `traction`, `displacement`, `pressure`", self)
+            )
+        elif len(given) > 1:
+            problems.append(
+                _problem(
+                    (given[1],),
+                    f"give exactly one of `traction`, `displacement`, `pressure` "
+                    f"(found {', '.join(given)})",
+                    getattr(self, given[1]),
+                )
+            )
+        if self.displacement is not None and all(c is None for c in self.displacement):
+            problems.append(
+                _problem(
+                    ("displacement",),
+                    "both components are null: give at least one, or drop the condition",
+                    list(self.displacement),
+                )
+            )
+        _raise_problems("Condition", problems)
+        return self
+
+    @property
+    def kind(self) -> Literal["traction", "displacement", "pressure"]:
+        """Which of ``traction``, ``displacement``, ``pressure`` this condition prescribes."""
+        for k in self.KINDS:
+            if getattr(self, k) is not None:
+                return k  # type: ignore[return-value]
+        raise AssertionError("validated Condition without a kind")  # pragma: no cover
+
+
+# --------------------------------------------------------------------------- subdomains
+
+
+class BemSubdomain(_Strict):
+    """Boundary element region bounded by closed curves.
+
+    Conditions refer to edge names; each edge name takes at most one displacement
+    condition and at most one of traction / pressure (a displacement with a null
+    component may be combined with a traction or pressure on the same name).
+    """
+
+    type: Literal["bem"] = Field(description="Subdomain type.")
+    region: Literal["finite", "infinite"] = Field(
+        default="finite",
+        description="finite: the region inside the curves; infinite: the region outside.",
+    )
+    material: str = Field(description="Key of `materials`.")
+    boundary: list[Curve] = Field(
+        min_length=1, description="Closed boundary curves (a single mapping is accepted)."
+    )
+    conditions: list[Condition] = Field(
+        default_factory=list, description="Boundary conditions by edge name."
+    )
+
+    @field_validator("conditions", mode="before")
+    @classmethod
+    def _null_conditions(cls, value: Any) -> Any:
+        return [] if value is None else value
+
+    @field_validator("boundary", mode="before")
+    @classmethod
+    def _wrap_single(cls, value: Any) -> Any:
+        return [value] if isinstance(value, dict) else value
+
+    @model_validator(mode="after")
+    def _check(self) -> BemSubdomain:
+        names = self.edge_names()
+        problems: list[InitErrorDetails] = []
+        displacement_at: dict[str, int] = {}
+        load_at: dict[str, int] = {}
+        for k, cond in enumerate(self.conditions):
+            if cond.on not in names:
+                problems.append(
+                    _problem(
+                        ("conditions", k, "on"),
+                        f"no edge named {cond.on!r} in this subdomain; edge names: {_join(names)}",
+                        cond.on,
+                    )
+                )
+                continue
+            seen = displacement_at if cond.kind == "displacement" else load_at
+            what = "a displacement" if cond.kind == "displacement" else "a traction or pressure"
+            if cond.on in seen:
+                problems.append(
+                    _problem(
+                        ("conditions", k, "on"),
+                        f"edge name {cond.on!r} already has {what} condition "
+                        f"(conditions.{seen[cond.on]})",
+                        cond.on,
+                    )
+                )
+            else:
+                seen[cond.on] = k
+        _raise_problems("BemSubdomain", problems)
+        return self
+
+    def edge_names(self) -> set[str]:
+        """All edge names over the subdomain's curves.
+
+        Returns
+        -------
+        set of str
+        """
+        return {n for curve in self.boundary for n in curve.edge_names()}
+
+
+#: A subdomain, discriminated by ``type`` (only ``bem`` for now).
+Subdomain = Annotated[Union[BemSubdomain], Field(discriminator="type")]  # noqa: UP007
+
+
+class Interface(_Strict):
+    """Bonded interface between two subdomains along the edges named ``on``."""
+
+    between: tuple[str, str] = Field(description="The two subdomain names.")
+    on: str = Field(description="Edge name shared by both subdomains.")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fix_on(cls, data: Any) -> Any:
+        return _on_key(data)
+
+
+# --------------------------------------------------------------------------- output
+
+
+class Probe(_Strict):
+    """Named set of points where results are sampled."""
+
+    name: str = Field(min_length=1, description="Probe name (unique).")
+    points: list[Point] = Field(min_length=1, description="Points [x, y] in m.")
+
+
+class Output(_Strict):
+    """What to write besides the summary."""
+
+    probes: list[Probe] = Field(default_factory=list, description="Point probes.")
+    vtk: bool = Field(default=True, description="Write VTK files.")
+    figures: bool = Field(default=True, description="Write figures.")
+
+    @model_validator(mode="after")
+    def _check(self) -> Output:
+        first: dict[str, int] = {}
+        problems: list[InitErrorDetails] = []
+        for k, probe in enumerate(self.probes):
+            if probe.name in first:
+                problems.append(
+                    _problem(
+                        ("probes", k, "name"),
+                        f"duplicate probe name (also probes.{first[probe.name]})",
+                        probe.name,
+                    )
+                )
+            else:
+                first[probe.name] = k
+        _raise_problems("Output", problems)
+        return self
+
+
+# --------------------------------------------------------------------------- reference
+
+
+class KirschReference(_Strict):
+    """Kirsch solution: circular hole of ``radius`` in an infinite plate under
+    ``Model.insitu_stress``."""
+
+    kind: Literal["kirsch"] = Field(description="Analytic solution.")
+    center: Point = Field(default=(0.0, 0.0), description="Hole centre [x, y] in m.")
+    radius: Number = Field(gt=0, description="Hole radius in m (> 0).")
+
+
+class LameReference(_Strict):
+    """Lame solution: thick-walled cylinder under inner and outer pressure."""
+
+    kind: Literal["lame"] = Field(description="Analytic solution.")
+    center: Point = Field(default=(0.0, 0.0), description="Cylinder centre [x, y] in m.")
+    inner: Number = Field(gt=0, description="Inner radius in m (> 0).")
+    outer: Number = Field(description="Outer radius in m (> inner).")
+    p_inner: Number = Field(default=0.0, description="Inner pressure in Pa (compression > 0).")
+    p_outer: Number = Field(default=0.0, description="Outer pressure in Pa (compression > 0).")
+
+    @model_validator(mode="after")
+    def _check(self) -> LameReference:
+        if not self.outer > self.inner:
+            _raise_problems(
+                "LameReference",
+                [_problem(("outer",), f"must be greater than inner ({self.inner:g})", self.outer)],
+            )
+        return self
+
+
+#: Analytic reference solution, discriminated by ``kind``.
+Reference = Annotated[Union[KirschReference, LameReference], Field(discriminator="kind")]  # noqa: UP007
+
+
+# --------------------------------------------------------------------------- model
+
+
+class Model(_Strict):
+    """A complete bemdem model as read from YAML.
+
+    Cross-checks: each material's ``nu`` against ``plane``; each subdomain's ``material``
+    exists; each interface joins two different existing subdomains and names an edge of
+    both.
+    """
+
+    name: str = Field(
+        description="Model name: letters, digits, '-', '_', '.'; names the output folder."
+    )
+    description: str | None = Field(default=None, description="Free text, optional.")
+    plane: Literal["strain", "stress"] = Field(
+        default="strain", description="Plane strain or plane stress."
+    )
+    thickness: Number = Field(default=1.0, gt=0, description="Out-of-plane thickness in m.")
+    materials: dict[str, Material] = Field(min_length=1, description="Materials by name.")
+    insitu_stress: InsituStress = Field(
+        default_factory=InsituStress, description="Initial stress, tension positive."
+    )
+    subdomains: dict[str, Subdomain] = Field(min_length=1, description="Subdomains by name.")
+    interfaces: list[Interface] = Field(
+        default_factory=list, description="Interfaces joining subdomains."
+    )
+    output: Output = Field(default_factory=Output, description="Output options.")
+    reference: Reference | None = Field(
+        default=None, description="Analytic solution to validate against, optional."
+    )
+
+    @field_validator("insitu_stress", "output", "interfaces", mode="before")
+    @classmethod
+    def _null_is_default(cls, value: Any, info: ValidationInfo) -> Any:
+        # `insitu_stress:` with nothing after it is null in YAML: read it as the default.
+        if value is None:
+            return cls.model_fields[info.field_name].get_default(call_default_factory=True)
+        return value
+
+    @field_validator("name")
+    @classmethod
+    def _check_name(cls, value: str) -> str:
+        if not value:
+            raise ValueError("must not be empty")
+        if not _NAME_RE.match(value):
+            raise ValueError(
+                "only letters, digits, '-', '_' and '.' are allowed (it names the output folder)"
+            )
+        if set(value) == {"."}:
+            raise ValueError("must not be only dots (it names the output folder)")
+        return value
+
+    @model_validator(mode="after")
+    def _check(self) -> Model:
+        problems: list[InitErrorDetails] = []
+        for mat_name, mat in self.materials.items():
+            nu = mat.nu
+            if self.plane == "strain":
+                ok, rule = -1.0 < nu < 0.5, "-1 < nu < 0.5"
+            else:
+                ok, rule = -1.0 < nu <= 0.5, "-1 < nu <= 0.5"
+            if not ok:
+                problems.append(
+                    _problem(
+                        ("materials", mat_name, "nu"),
+                        f"Poisson's ratio must satisfy {rule} in plane {self.plane}",
+                        nu,
+                    )
+                )
+        for sub_name, sub in self.subdomains.items():
+            if sub.material not in self.materials:
+                problems.append(
+                    _problem(
+                        ("subdomains", sub_name, sub.type, "material"),
+                        f"no material named {sub.material!r}; materials: {_join(self.materials)}",
+                        sub.material,
+                    )
+                )
+        for k, iface in enumerate(self.interfaces):
+            a, b = iface.between
+            missing = [s for s in (a, b) if s not in self.subdomains]
+            if missing:
+                problems.append(
+                    _problem(
+                        ("interfaces", k, "between"),
+                        f"no subdomain named {', '.join(repr(s) for s in missing)}; "
+                        f"subdomains: {_join(self.subdomains)}",
+                        list(iface.between),
+                    )
+                )
+                continue
+            if a == b:
+                problems.append(
+                    _problem(
+                        ("interfaces", k, "between"),
+                        "an interface joins two different subdomains",
+                        list(iface.between),
+                    )
+                )
+                continue
+            for s in (a, b):
+                names = self.subdomains[s].edge_names()
+                if iface.on not in names:
+                    problems.append(
+                        _problem(
+                            ("interfaces", k, "on"),
+                            f"subdomain {s!r} has no edge named {iface.on!r}; "
+                            f"its edge names: {_join(names)}",
+                            iface.on,
+                        )
+                    )
+        _raise_problems("Model", problems)
+        return self
