@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from conftest import circle, observed_order, polygon, region
 
 from bemdem.analytic import (
     kirsch_displacement,
@@ -12,6 +11,7 @@ from bemdem.analytic import (
     lame_stress,
 )
 from bemdem.bem.interior import evaluate
+from conftest import circle, observed_order, polygon, region
 
 E, NU = 2e10, 0.3
 

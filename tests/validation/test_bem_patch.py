@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-from conftest import polygon, region
 
 from bemdem.bem.interior import evaluate
+from conftest import polygon, region
 
 SQUARE = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]
 NAMES = ("bottom", "right", "top", "left")

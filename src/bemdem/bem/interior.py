@@ -22,12 +22,13 @@ from bemdem.bem import _kernels as K
 from bemdem.bem.region import BemRegion, BoundarySolution, boundary_state, element_geometry
 from bemdem.errors import ModelError
 
-__all__ = ["classify_points", "evaluate"]
+__all__ = ["classify_points", "dist_to_boundary", "evaluate"]
 
 INSIDE, ON_BOUNDARY, OUTSIDE = 0, 1, 2
 
 
-def _dist_to_pieces(region: BemRegion, pts: np.ndarray) -> np.ndarray:
+def dist_to_boundary(region: BemRegion, pts: np.ndarray) -> np.ndarray:
+    """Distance ``[n]`` from each point to the exact boundary curves of the region."""
     d = np.full(pts.shape[0], np.inf)
     for pc in region.mesh.exact:
         if pc.kind == "circle":
@@ -63,7 +64,7 @@ def boundary_tolerance(region: BemRegion) -> float:
 def classify_points(region: BemRegion, pts: np.ndarray) -> np.ndarray:
     """``INSIDE`` (0), ``ON_BOUNDARY`` (1) or ``OUTSIDE`` (2) of the exact region, per point."""
     pts = np.atleast_2d(np.asarray(pts, float))
-    on = _dist_to_pieces(region, pts) <= boundary_tolerance(region)
+    on = dist_to_boundary(region, pts) <= boundary_tolerance(region)
     m = region.mesh
     if region.infinite:
         inside = np.ones(pts.shape[0], bool)

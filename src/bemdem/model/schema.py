@@ -443,6 +443,13 @@ class Output(_Strict):
     probes: list[Probe] = Field(default_factory=list, description="Point probes.")
     vtk: bool = Field(default=True, description="Write VTK files.")
     figures: bool = Field(default=True, description="Write figures.")
+    field: bool = Field(
+        default=True,
+        description="Sample displacement and stress on a grid over each region (VTK, figures).",
+    )
+    field_points: int = Field(
+        default=2500, ge=100, le=1_000_000, description="About how many grid points per region."
+    )
 
     @model_validator(mode="after")
     def _check(self) -> Output:

@@ -1,0 +1,141 @@
+"""Builders: turn a validated model into solver objects.
+
+The only code, besides :mod:`bemdem.model.schema`, that reads the model file's
+structure; solvers below it take plain arguments.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bemdem.bem.interior import OUTSIDE, classify_points
+from bemdem.bem.mesh import CurveSpec, build_mesh
+from bemdem.bem.region import BemRegion, EdgeCondition
+from bemdem.elastic import Elastic
+from bemdem.errors import GeometryError, ModelError
+from bemdem.model.schema import BemSubdomain, CircleCurve, Model
+
+__all__ = ["build_bem_region", "build_regions", "check_model", "locate_probes"]
+
+
+def _curve_spec(curve, label: str) -> CurveSpec:
+    if isinstance(curve, CircleCurve):
+        return CurveSpec(
+            "circle", (curve.name,), curve.element, curve.size,
+            center=tuple(curve.circle.center), radius=float(curve.circle.radius), label=label,
+        )
+    return CurveSpec(
+        "polygon", tuple(curve.edge_names()), curve.element, curve.size,
+        vertices=np.asarray(curve.polygon, float), label=label,
+    )
+
+
+def _edge_conditions(sub: BemSubdomain) -> dict[str, EdgeCondition]:
+    merged: dict[str, dict] = {}
+    for c in sub.conditions:
+        d = merged.setdefault(c.on, {})
+        if c.displacement is not None:
+            d["displacement"] = tuple(None if v is None else float(v) for v in c.displacement)
+        if c.traction is not None:
+            d["traction"] = tuple(float(v) for v in c.traction)
+        if c.pressure is not None:
+            d["pressure"] = float(c.pressure)
+    return {k: EdgeCondition(**v) for k, v in merged.items()}
+
+
+def build_bem_region(model: Model, name: str) -> BemRegion:
+    """The :class:`~bemdem.bem.region.BemRegion` of subdomain ``name``.
+
+    Raises
+    ------
+    ModelError, GeometryError
+        With the key path of the culprit (``subdomains.NAME.boundary.K``, ``materials``...).
+    """
+    sub = model.subdomains[name]
+    specs = [
+        _curve_spec(c, f"subdomains.{name}.boundary.{k}") for k, c in enumerate(sub.boundary)
+    ]
+    try:
+        mesh = build_mesh(specs, sub.region == "infinite")
+    except GeometryError as exc:
+        raise GeometryError(f"subdomain '{name}': {exc}") from None
+    mat = model.materials[sub.material]
+    try:
+        elastic = Elastic(float(mat.E), float(mat.nu), model.plane)
+    except ModelError as exc:
+        raise ModelError(f"materials.{sub.material}: {exc}") from None
+    s = model.insitu_stress
+    return BemRegion(
+        name, mesh, elastic, infinite=sub.region == "infinite",
+        insitu=(float(s.sxx), float(s.syy), float(s.sxy)),
+        conditions=_edge_conditions(sub), thickness=float(model.thickness),
+    )
+
+
+def build_regions(model: Model) -> dict[str, BemRegion]:
+    """Every subdomain's solver object, by name."""
+    if model.interfaces:
+        raise ModelError(
+            "interfaces: coupling between subdomains is not available in this version of "
+            "bemdem (BEM regions are solved alone); remove `interfaces`"
+        )
+    regions = {}
+    for name, sub in model.subdomains.items():
+        if sub.type != "bem":  # pragma: no cover - only bem exists yet
+            raise ModelError(f"subdomains.{name}.type: {sub.type!r} is not available yet")
+        regions[name] = build_bem_region(model, name)
+    return regions
+
+
+def locate_probes(model: Model, regions: dict[str, BemRegion]) -> list[tuple[str, np.ndarray]]:
+    """For every probe point, the region that contains it (first in model order).
+
+    Returns
+    -------
+    list of (region name or "", point [2]) in probe order
+
+    Raises
+    ------
+    ModelError
+        Naming each probe point that lies outside every region.
+    """
+    out = []
+    bad = []
+    for k, probe in enumerate(model.output.probes):
+        pts = np.asarray(probe.points, float)
+        owner = np.full(len(pts), "", dtype=object)
+        for rname, reg in regions.items():
+            free = owner == ""
+            if not np.any(free):
+                break
+            w = classify_points(reg, pts[free])
+            idx = np.flatnonzero(free)[w != OUTSIDE]
+            owner[idx] = rname
+        for j, p in enumerate(pts):
+            if owner[j] == "":
+                bad.append(f"output.probes.{k}.points.{j} {p.tolist()} ('{probe.name}')")
+            out.append((str(owner[j]), p))
+    if bad:
+        raise ModelError("probe point(s) outside every region: " + "; ".join(bad[:10]))
+    return out
+
+
+def check_model(model: Model) -> list[str]:
+    """Validate what the schema cannot: geometry, probes, supports.  Returns notes."""
+    regions = build_regions(model)
+    notes = []
+    for name, reg in regions.items():
+        m = reg.mesh
+        notes.append(
+            f"subdomain '{name}': {m.n_elements} elements, {m.n_nodes} nodes, "
+            f"{m.n_tnodes} traction nodes ({'infinite' if reg.infinite else 'finite'} region)"
+        )
+        notes += [f"subdomain '{name}': {n}" for n in m.notes]
+        if not reg.is_supported():
+            raise ModelError(
+                f"subdomains.{name}: the region floats (its displacement conditions do not stop "
+                "rigid-body motion); add displacement conditions, e.g. {on: EDGE, "
+                "displacement: [0, 0]}"
+            )
+    locate_probes(model, regions)
+    return notes

@@ -1,0 +1,192 @@
+"""Run a model end to end: build, solve, evaluate, write.
+
+The orchestration behind ``bemdem run``.  Whatever happens, ``summary.json`` is written
+with the status, and everything computed before a failure is kept.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from bemdem import __version__
+from bemdem.errors import BemdemError, ModelError
+from bemdem.model.schema import Model
+
+__all__ = ["run_model"]
+
+
+def _versions() -> dict[str, str]:
+    import matplotlib
+    import meshio
+    import numba
+    import pydantic
+    import scipy
+
+    return {
+        "bemdem": __version__, "python": platform.python_version(), "numpy": np.__version__,
+        "scipy": scipy.__version__, "numba": numba.__version__,
+        "pydantic": pydantic.__version__, "matplotlib": matplotlib.__version__,
+        "meshio": meshio.__version__,
+    }
+
+
+class _Progress:
+    """Rich status lines for the run's stages (silent when quiet)."""
+
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+        self.timings: dict[str, float] = {}
+        if not quiet:
+            from rich.console import Console
+
+            self.console = Console(stderr=True, highlight=False)
+
+    @contextmanager
+    def stage(self, key: str, text: str):
+        t0 = time.perf_counter()
+        if self.quiet:
+            yield
+        else:
+            with self.console.status(text):
+                yield
+            self.console.print(f"[green]done[/] {text} ({time.perf_counter() - t0:.2f} s)")
+        self.timings[key] = self.timings.get(key, 0.0) + time.perf_counter() - t0
+
+
+def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
+    """Build, solve and post-process ``model``; write results into ``out_dir``.
+
+    Returns
+    -------
+    dict
+        The summary (also written as ``summary.json``); ``status`` is "ok" or "failed".
+
+    Raises
+    ------
+    ModelError
+        For input problems found while building (after the summary is written).
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    from bemdem.output import write_json
+
+    prog = _Progress(quiet)
+    summary: dict = {
+        "name": model.name, "status": "running", "message": None,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "plane": model.plane,
+        "versions": _versions(), "timings": prog.timings, "subdomains": {}, "notes": [],
+        "files": [],
+    }
+    t_start = time.perf_counter()
+    try:
+        _run(model, out_dir, prog, summary)
+        summary["status"] = "ok"
+    except ModelError as exc:
+        summary["status"] = "failed"
+        summary["message"] = str(exc)
+        _finish(summary, t_start, out_dir, write_json)
+        raise
+    except BemdemError as exc:
+        summary["status"] = "failed"
+        summary["message"] = str(exc)
+    _finish(summary, t_start, out_dir, write_json)
+    return summary
+
+
+def _finish(summary, t_start, out_dir, write_json):
+    summary["timings"]["total"] = time.perf_counter() - t_start
+    write_json(out_dir / "summary.json", summary)
+
+
+def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
+    from bemdem.bem.interior import evaluate
+    from bemdem.errors import SolverError
+    from bemdem.model.build import build_regions, locate_probes
+
+    with prog.stage("build", "building meshes"):
+        regions = build_regions(model)
+        probes = locate_probes(model, regions)
+    for name, reg in regions.items():
+        m = reg.mesh
+        summary["subdomains"][name] = {
+            "type": "bem", "region": "infinite" if reg.infinite else "finite",
+            "elements": m.n_elements, "nodes": m.n_nodes, "traction_nodes": m.n_tnodes,
+            "element_types": sorted({"linear" if k == 2 else "quadratic" for k in m.nen}),
+        }
+        summary["notes"] += [f"{name}: {n}" for n in m.notes]
+    solutions = {}
+    for name, reg in regions.items():
+        with prog.stage("solve", f"solving BEM region '{name}' ({reg.mesh.n_nodes} nodes)"):
+            solutions[name] = reg.solve()
+        summary["subdomains"][name]["timings"] = dict(reg.timings)
+        if not np.all(np.isfinite(solutions[name].u)):
+            raise SolverError(f"subdomain '{name}': non-finite boundary solution")
+    files = summary["files"]
+    from bemdem.output import write_boundary_vtk, write_probes_csv
+
+    if probes:
+        with prog.stage("probes", f"evaluating {len(probes)} probe points"):
+            names = []
+            for pr in model.output.probes:
+                names += [pr.name] * len(pr.points)
+            pts = np.array([p for _, p in probes])
+            owners = np.array([o for o, _ in probes])
+            u = np.full((len(pts), 2), np.nan)
+            s = np.full((len(pts), 3), np.nan)
+            for name, reg in regions.items():
+                sel = owners == name
+                if np.any(sel):
+                    u[sel], s[sel], _ = evaluate(reg, solutions[name], pts[sel])
+            files.append(write_probes_csv(out_dir / "probes.csv", names, pts, u, s).name)
+    curves = None
+    if model.reference is not None:
+        from bemdem.validation import compare
+
+        with prog.stage("validation", f"comparing with the {model.reference.kind} solution"):
+            summary["validation"], curves = compare(model, regions, solutions)
+    fields = {}
+    if model.output.field and (model.output.vtk or model.output.figures):
+        from bemdem.bem.sampling import field_grid
+
+        for name, reg in regions.items():
+            with prog.stage("field", f"sampling the field of '{name}'"):
+                gp, tri = field_grid(reg, model.output.field_points)
+                gu, gs, _ = evaluate(reg, solutions[name], gp, check=False)
+                fields[name] = (gp, tri, gu, gs)
+    if model.output.vtk:
+        from bemdem.output import write_field_vtk
+
+        with prog.stage("output", "writing VTK"):
+            for name, reg in regions.items():
+                sol = solutions[name]
+                f = write_boundary_vtk(out_dir / f"{name}_boundary.vtu", reg.mesh, sol.u,
+                                       reg.total_traction(sol))
+                files.append(f.name)
+                if name in fields:
+                    gp, tri, gu, gs = fields[name]
+                    files.append(write_field_vtk(out_dir / f"{name}_field.vtu", gp, tri, gu,
+                                                 gs).name)
+    if model.output.figures:
+        from bemdem.output import figures
+
+        with prog.stage("figures", "drawing figures"):
+            files.append(figures.plot_model(out_dir / "model.png", model.name, regions,
+                                            probes).name)
+            for name, (gp, tri, gu, gs) in fields.items():
+                files.append(figures.plot_field(out_dir / f"{name}_field.png", name,
+                                                regions[name], solutions[name], gp, tri, gu,
+                                                gs).name)
+            if probes:
+                f = figures.plot_probes(out_dir / "probes.png", names, pts, u, s)
+                if f is not None:
+                    files.append(f.name)
+            if curves:
+                ref = model.reference
+                a = ref.radius if ref.kind == "kirsch" else ref.inner
+                files.append(figures.plot_reference(out_dir / f"{ref.kind}.png", ref.kind,
+                                                    curves, a).name)

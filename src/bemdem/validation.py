@@ -1,0 +1,111 @@
+"""Comparison of a solved model with its analytic reference (the model's ``reference``).
+
+Kirsch: a circular hole in an infinite region under the in-situ stress (Jaeger, Cook &
+Zimmerman 2007, section 8.4).  Lame: a thick cylinder under inner and outer pressure
+(Timoshenko & Goodier 1970, section 28).  Errors are maxima over the sample, relative to
+the largest analytic displacement (for u_r, u_t) or stress component (for the stresses)
+of the sample, so that a component that vanishes analytically is not divided by zero.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bemdem.analytic import (
+    kirsch_polar_displacement,
+    kirsch_polar_stress,
+    lame_polar_stress,
+    lame_radial_displacement,
+)
+from bemdem.bem.interior import OUTSIDE, classify_points, evaluate
+
+__all__ = ["reference_samples", "compare"]
+
+
+def _polar(points, center, u, stress):
+    d = points - np.asarray(center)
+    th = np.arctan2(d[:, 1], d[:, 0])
+    c, s = np.cos(th), np.sin(th)
+    ur = u[:, 0] * c + u[:, 1] * s
+    ut = -u[:, 0] * s + u[:, 1] * c
+    sxx, syy, sxy = stress.T
+    srr = sxx * c * c + syy * s * s + 2 * sxy * s * c
+    stt = sxx * s * s + syy * c * c - 2 * sxy * s * c
+    srt = (syy - sxx) * s * c + sxy * (c * c - s * s)
+    return np.linalg.norm(d, axis=1), th, ur, ut, srr, stt, srt
+
+
+def reference_samples(ref) -> dict[str, np.ndarray]:
+    """Sample points: the wall (72 angles), a ring at 1.5 a, radial lines at 0 and 90 deg."""
+    c = np.asarray(ref.center, float)
+    a = float(ref.radius if ref.kind == "kirsch" else ref.inner)
+    b = 5.0 * a if ref.kind == "kirsch" else float(ref.outer)
+    th = np.linspace(0.0, 2 * np.pi, 73)[:-1]
+    ring = 1.5 * a if ref.kind == "kirsch" else 0.5 * (a + b)
+    r = np.linspace(a, b, 41)
+    e = np.column_stack([np.cos(th), np.sin(th)])
+    return {
+        "wall": c + a * e,
+        f"ring_{ring / a:g}a": c + ring * e,
+        "radial_0deg": c + np.column_stack([r, np.zeros_like(r)]),
+        "radial_90deg": c + np.column_stack([np.zeros_like(r), r]),
+    }
+
+
+def _analytic(ref, model, pts):
+    c = np.asarray(ref.center, float)
+    mat = None
+    s = model.insitu_stress
+    for sub in model.subdomains.values():
+        mat = model.materials[sub.material]
+        break
+    if ref.kind == "kirsch":
+        ur, ut = kirsch_polar_displacement(pts, c, ref.radius, s.sxx, s.syy, s.sxy, mat.E,
+                                           mat.nu, model.plane)
+        srr, stt, srt = kirsch_polar_stress(pts, c, ref.radius, s.sxx, s.syy, s.sxy)
+    else:
+        r = np.linalg.norm(pts - c, axis=1)
+        ur = lame_radial_displacement(r, ref.inner, ref.outer, ref.p_inner, ref.p_outer,
+                                      mat.E, mat.nu, model.plane)
+        ut = np.zeros_like(ur)
+        srr, stt, srt = lame_polar_stress(r, ref.inner, ref.outer, ref.p_inner, ref.p_outer)
+    return ur, ut, srr, stt, srt
+
+
+def compare(model, regions, solutions) -> tuple[dict, dict]:
+    """Errors against the reference, and the curves for the figures.
+
+    Returns
+    -------
+    validation : dict for ``summary.json`` (per sample: max relative errors of u_r, u_t,
+        sigma_rr, sigma_tt, sigma_rt)
+    curves : per sample, the numerical and analytic polar components
+    """
+    ref = model.reference
+    samples = reference_samples(ref)
+    out: dict = {"kind": ref.kind}
+    curves: dict = {}
+    for key, pts in samples.items():
+        owner = None
+        for name, reg in regions.items():
+            if np.all(classify_points(reg, pts) != OUTSIDE):
+                owner = name
+                break
+        if owner is None:
+            out[key] = "not inside a single region"
+            continue
+        u, s, _ = evaluate(regions[owner], solutions[owner], pts)
+        r, th, *num = _polar(pts, ref.center, u, s)
+        ana = _analytic(ref, model, pts)
+        names = ("u_r", "u_t", "sigma_rr", "sigma_tt", "sigma_rt")
+        errs = {}
+        u_scale = max(np.abs(ana[0]).max(), np.abs(ana[1]).max())
+        s_scale = max(np.abs(ana[k]).max() for k in (2, 3, 4))
+        for k, (nm, x, y) in enumerate(zip(names, num, ana, strict=True)):
+            scale = u_scale if k < 2 else s_scale
+            if scale > 0:
+                errs[f"{nm}_max_rel_error"] = float(np.abs(x - y).max() / scale)
+        out[key] = errs
+        curves[key] = {"r": r, "theta": th, "numerical": dict(zip(names, num, strict=True)),
+                       "analytic": dict(zip(names, ana, strict=True))}
+    return out, curves
