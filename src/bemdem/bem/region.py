@@ -384,16 +384,22 @@ class BemRegion:
         gives the work-equivalent nodal forces per unit thickness (eqs. 17-19).
         """
         m = self.mesh
+        els = np.asarray(elements, dtype=np.int64)
         Mx = np.zeros((m.n_nodes, m.n_tnodes))
+        if els.size == 0:
+            return Mx
         xg, wg = np.polynomial.legendre.leggauss(8)
-        for e in np.asarray(elements, dtype=np.int64):
-            ne = m.nen[e]
-            ee = np.full(xg.shape, e)
-            _, J, _, _ = element_geometry(m, ee, xg)
-            Nm = shape_values(ne, xg)
-            for a in range(ne):
-                for b in range(ne):
-                    Mx[m.conn[e, a], m.tconn[e, b]] += np.sum(wg * J * Nm[a] * Nm[b])
+        ee = np.repeat(els, xg.size)
+        xi = np.tile(xg, els.size)
+        _, J, _, _ = element_geometry(m, ee, xi)
+        N, _ = _shape_all(m, ee, xi)  # [n, 3], zero in unused slots
+        wJ = (np.tile(wg, els.size) * J).reshape(els.size, xg.size)
+        N = N.reshape(els.size, xg.size, 3)
+        Me = np.einsum("eg,ega,egb->eab", wJ, N, N)  # [e, 3, 3]
+        rows = np.broadcast_to(m.conn[els][:, :, None], Me.shape)
+        cols = np.broadcast_to(m.tconn[els][:, None, :], Me.shape)
+        ok = (rows >= 0) & (cols >= 0)
+        np.add.at(Mx, (rows[ok], cols[ok]), Me[ok])
         return Mx
 
     def nodal_forces(self, sol: BoundarySolution, names) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,118 @@
+"""Interface condensation F = F0 + K u (paper eqs. 13-22)."""
+
+import numpy as np
+import pytest
+
+from bemdem.errors import SolverError
+from conftest import circle, polygon, region
+
+SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+NAMES = ("bottom", "right", "top", "left")
+
+
+def _nodes_of(reg, name):
+    m = reg.mesh
+    els = m.elements_named([name])
+    return np.unique(m.conn[els][m.conn[els] >= 0])
+
+
+@pytest.mark.parametrize("element", ["linear", "quadratic"])
+def test_condensed_equals_full_solve_finite(element):
+    T = (2e6, -7e6)
+    curves = [polygon(SQUARE, NAMES, element, 0.15)]
+    full = region(curves, nu=0.2, conditions={"bottom": {"displacement": (0, 0)},
+                                              "top": {"traction": T},
+                                              "right": {"pressure": 1e6}})
+    sol = full.solve()
+    nodes, F = full.nodal_forces(sol, ["top"])
+    cond = region(curves, nu=0.2, conditions={"bottom": {"displacement": (0, 0)},
+                                              "right": {"pressure": 1e6}}).condense(["top"])
+    assert np.array_equal(cond.nodes, nodes)
+    scale_u = np.abs(sol.u).max()
+    u_c = cond.displacements(F)
+    assert np.abs(u_c - sol.u[nodes]).max() < 1e-9 * scale_u
+    assert np.abs(cond.forces(sol.u[nodes]) - F).max() < 1e-9 * np.abs(F).max()
+    rec = cond.recover(u_c)
+    assert np.abs(rec.u - sol.u).max() < 1e-9 * scale_u
+    assert np.abs(rec.t - sol.t).max() < 1e-8 * 7e6
+
+
+def test_condensed_equals_full_solve_infinite_with_insitu():
+    insitu = (-5e6, -12e6, 2e6)
+    curves = [circle((1.0, 2.0), 1.5, "wall", size=0.2)]
+    full = region(curves, infinite=True, insitu=insitu, conditions={"wall": {"pressure": 3e6}})
+    sol = full.solve()
+    nodes, F = full.nodal_forces(sol, ["wall"])
+    cond = region(curves, infinite=True, insitu=insitu).condense(["wall"])
+    u_c = cond.displacements(F)
+    assert np.abs(u_c - sol.u[nodes]).max() < 1e-9 * np.abs(sol.u).max()
+    assert cond.supported
+
+
+def test_fixed_interface_in_insitu_stress_carries_the_insitu_forces():
+    """With the wall held (u = 0), nothing is induced: F0 is the in-situ traction's forces."""
+    insitu = (-5e6, -12e6, 2e6)
+    reg = region([circle((0, 0), 1.0, "wall", size=0.2)], infinite=True, insitu=insitu)
+    cond = reg.condense(["wall"])
+    s0 = np.array([[insitu[0], insitu[2]], [insitu[2], insitu[1]]])
+    m = reg.mesh
+    Mx = reg.consistent_matrix(np.arange(m.n_elements))
+    expected = (Mx @ (reg._tnode_normals @ s0.T))[cond.nodes]
+    assert np.abs(cond.F0 - expected).max() < 1e-6 * np.abs(expected).max()
+
+
+@pytest.mark.parametrize("element,weights", [("linear", [0.5, 1.0]),
+                                             ("quadratic", [1 / 6, 4 / 6, 2 / 6])])
+def test_uniform_traction_gives_exact_consistent_nodal_forces(element, weights):
+    """nu = 0, base held, top loaded: the interface (base) carries the uniform stress."""
+    p, h = 4e6, 0.25
+    reg = region([polygon(SQUARE, NAMES, element, h)], nu=0.0,
+                 conditions={"top": {"pressure": p}})
+    cond = reg.condense(["bottom"])
+    Fy = cond.F0[:, 1]
+    x = cond.points[:, 0]
+    ends = np.isclose(x, 0.0) | np.isclose(x, 1.0)
+    n_el = int(round(1.0 / h))
+    assert len(Fy) == (n_el + 1 if element == "linear" else 2 * n_el + 1)
+    assert np.allclose(Fy[ends], weights[0] * p * h, rtol=1e-8)
+    if element == "linear":
+        assert np.allclose(Fy[~ends], p * h, rtol=1e-8)
+    else:
+        order = np.argsort(x)
+        inner = Fy[order][1:-1]
+        assert np.allclose(inner[0::2], 4 / 6 * p * h, rtol=1e-8)
+        assert np.allclose(inner[1::2], 2 / 6 * p * h, rtol=1e-8)
+    assert np.abs(cond.F0[:, 0]).max() < 1e-8 * p * h
+    assert Fy.sum() == pytest.approx(p * 1.0, rel=1e-10)
+
+
+@pytest.mark.parametrize("infinite", [False, True])
+def test_stiffness_symmetric_within_discretisation_and_positive_definite(infinite):
+    asym = []
+    for h in (0.2, 0.1, 0.05):
+        if infinite:
+            reg = region([circle((0, 0), 1.0, "wall", size=h)], infinite=True)
+            cond = reg.condense(["wall"])
+        else:
+            reg = region([polygon(SQUARE, NAMES, size=h)],
+                         conditions={"bottom": {"displacement": (0, 0)}})
+            cond = reg.condense(["top"])
+        Kc = cond.K
+        asym.append(np.abs(Kc - Kc.T).max() / np.abs(Kc).max())
+        assert np.linalg.eigvalsh(0.5 * (Kc + Kc.T)).min() > 0
+        assert cond.supported
+    assert asym[-1] < 0.1
+    assert asym[-1] < asym[0]
+
+
+def test_floating_without_interface_gives_rigid_modes_and_refuses_forces():
+    reg = region([polygon(SQUARE, NAMES, size=0.2)], conditions={"top": {"pressure": 1e6}})
+    cond = reg.condense(["bottom"])
+    assert not cond.supported
+    ev = np.sort(np.abs(np.linalg.eigvalsh(0.5 * (cond.K + cond.K.T))))
+    assert ev[2] < 1e-3 * ev[-1]
+    assert ev[3] > 1e-2 * ev[-1]
+    with pytest.raises(SolverError, match="floats"):
+        cond.displacements(cond.F0)
+    # the Dirichlet direction works: forces for given displacements
+    assert np.all(np.isfinite(cond.forces(np.zeros_like(cond.F0))))
