@@ -72,7 +72,12 @@ def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
         For input problems found while building (after the summary is written).
     """
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ModelError(f"--out {out_dir}: exists and is not a folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ModelError(f"--out {out_dir}: cannot create the folder ({exc.strerror})") from None
     from bemdem.output import write_json
 
     prog = _Progress(quiet)
@@ -94,6 +99,11 @@ def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
     except BemdemError as exc:
         summary["status"] = "failed"
         summary["message"] = str(exc)
+    except Exception as exc:
+        summary["status"] = "failed"
+        summary["message"] = f"internal error: {type(exc).__name__}: {exc}"
+        _finish(summary, t_start, out_dir, write_json)
+        raise
     _finish(summary, t_start, out_dir, write_json)
     return summary
 
@@ -106,7 +116,7 @@ def _finish(summary, t_start, out_dir, write_json):
 def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
     from bemdem.bem.interior import evaluate
     from bemdem.errors import SolverError
-    from bemdem.model.build import build_regions, locate_probes
+    from bemdem.model.build import build_regions, locate_probes, require_supported
 
     with prog.stage("build", "building meshes"):
         regions = build_regions(model)
@@ -119,6 +129,7 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
             "element_types": sorted({"linear" if k == 2 else "quadratic" for k in m.nen}),
         }
         summary["notes"] += [f"{name}: {n}" for n in m.notes]
+    require_supported(regions)
     solutions = {}
     for name, reg in regions.items():
         with prog.stage("solve", f"solving BEM region '{name}' ({reg.mesh.n_nodes} nodes)"):

@@ -22,6 +22,9 @@ from bemdem.errors import GeometryError
 
 __all__ = ["CurveSpec", "ExactPiece", "BoundaryMesh", "build_mesh", "signed_area"]
 
+#: Most elements one curve may have (a dense BEM of more would not fit in memory anyway).
+MAX_ELEMENTS = 100_000
+
 
 @dataclass(frozen=True)
 class CurveSpec:
@@ -182,8 +185,6 @@ def _check_polygon(spec: CurveSpec) -> None:
             f"{v[(k + 1) % len(v)].tolist()} has zero length (repeated point; the polygon is "
             "closed automatically, do not repeat the first point)"
         )
-    if abs(signed_area(v)) <= 1e-12 * scale * scale:
-        raise GeometryError(f"{spec.label}: the polygon encloses no area")
     m = len(v)
     for i in range(m):
         for j in range(i + 1, m):
@@ -199,6 +200,8 @@ def _check_polygon(spec: CurveSpec) -> None:
                     f"{spec.label}: the polygon intersects itself (edge {i} "
                     f"'{spec.names[i]}' crosses edge {j} '{spec.names[j]}')"
                 )
+    if abs(signed_area(v)) <= 1e-12 * scale * scale:
+        raise GeometryError(f"{spec.label}: the polygon encloses no area")
 
 
 def _segments_intersect(p1, p2, q1, q2) -> bool:
@@ -315,6 +318,12 @@ def build_mesh(specs: list[CurveSpec], infinite: bool) -> BoundaryMesh:
         want_ccw = [depth[i] == 0 for i in range(len(specs))]
 
     total_len = sum(s.length() for s in specs)
+    for s in specs:
+        if s.size is not None and s.length() / s.size > MAX_ELEMENTS:
+            raise GeometryError(
+                f"{s.label}.size: {s.size:g} m would make {s.length() / s.size:.3g} elements on "
+                f"a curve {s.length():.4g} m long (at most {MAX_ELEMENTS:.0e})"
+            )
     nodes_l, conn_l, nen_l, tconn_l, tnn_l = [], [], [], [], []
     ename_l, ecurve_l, vs_l, ve_l = [], [], [], []
     names: list[str] = []

@@ -15,7 +15,9 @@ from bemdem.elastic import Elastic
 from bemdem.errors import GeometryError, ModelError
 from bemdem.model.schema import BemSubdomain, CircleCurve, Model
 
-__all__ = ["build_bem_region", "build_regions", "check_model", "locate_probes"]
+__all__ = [
+    "build_bem_region", "build_regions", "check_model", "locate_probes", "require_supported",
+]
 
 
 def _curve_spec(curve, label: str) -> CurveSpec:
@@ -120,6 +122,17 @@ def locate_probes(model: Model, regions: dict[str, BemRegion]) -> list[tuple[str
     return out
 
 
+def require_supported(regions: dict[str, BemRegion]) -> None:
+    """Raise for a region solved alone that floats under its displacement conditions."""
+    for name, reg in regions.items():
+        if not reg.is_supported():
+            raise ModelError(
+                f"subdomains.{name}: the region floats (its displacement conditions do not stop "
+                "rigid-body motion); add displacement conditions, e.g. {on: EDGE, "
+                "displacement: [0, 0]}"
+            )
+
+
 def check_model(model: Model) -> list[str]:
     """Validate what the schema cannot: geometry, probes, supports.  Returns notes."""
     regions = build_regions(model)
@@ -131,11 +144,6 @@ def check_model(model: Model) -> list[str]:
             f"{m.n_tnodes} traction nodes ({'infinite' if reg.infinite else 'finite'} region)"
         )
         notes += [f"subdomain '{name}': {n}" for n in m.notes]
-        if not reg.is_supported():
-            raise ModelError(
-                f"subdomains.{name}: the region floats (its displacement conditions do not stop "
-                "rigid-body motion); add displacement conditions, e.g. {on: EDGE, "
-                "displacement: [0, 0]}"
-            )
+    require_supported(regions)
     locate_probes(model, regions)
     return notes
