@@ -395,3 +395,27 @@ def test_out_is_an_existing_file(tmp_path):
     path.write_text(plate_yaml(), encoding="utf-8")
     result = CliRunner().invoke(app, ["run", str(path), "--out", str(target), "--quiet"])
     assert_clean_failure(result, str(target))
+
+
+def test_probe_in_overlapping_subdomains_is_rejected(tmp_path):
+    text = """
+name: overlap
+materials:
+  rock: {E: 1.0e10, nu: 0.25}
+insitu_stress: {sxx: -1.0e7, syy: -1.0e7}
+subdomains:
+  far:
+    type: bem
+    region: infinite
+    material: rock
+    boundary: [{circle: {center: [0, 0], radius: 1.0}, name: wall, size: 0.3}]
+  plate:
+    type: bem
+    material: rock
+    boundary: [{polygon: [[3, 3], [5, 3], [5, 5], [3, 5]], name: side, size: 0.5}]
+    conditions: [{on: side, displacement: [0, 0]}]
+output:
+  probes: [{name: p, points: [[4.0, 4.0]]}]
+"""
+    result, _ = run(tmp_path, text)
+    assert_clean_failure(result, "output.probes.0.points.0", "overlap", "'far'", "'plate'")

@@ -136,3 +136,24 @@ def test_polygon_hole_in_finite_plate_is_consistent_with_reciprocity():
     w12 = np.sum(f1 * s2.u)
     w21 = np.sum(f2 * s1.u)
     assert w12 == pytest.approx(w21, rel=5e-3)
+
+
+@pytest.mark.parametrize("element", ["linear", "quadratic"])
+def test_stress_near_the_wall_is_as_good_as_on_it(element):
+    """Points a tiny fraction of an element from a node: the near-singular integration
+    (and, for linear elements, the interpolation along the normal) keeps the error at the
+    level of the boundary stress itself."""
+    insitu = (-10e6, -20e6, 3e6)
+    reg = region([circle((0, 0), 1.0, "wall", element, 2 * np.pi / 128)], E=E, nu=NU,
+                 infinite=True, insitu=insitu)
+    sol = reg.solve()
+    dirs = reg.mesh.nodes / np.linalg.norm(reg.mesh.nodes, axis=1)[:, None]
+    L = 2 * np.pi / 128
+    errs = []
+    for d in (0.0, 1e-7, 1e-4, 1e-2, 0.3, 1.0, 3.0):
+        pts = dirs * (1 + d * L)
+        _, s, _ = evaluate(reg, sol, pts)
+        sa = np.column_stack(kirsch_stress(pts, (0, 0), 1.0, *insitu))
+        errs.append(np.abs(s - sa).max() / np.abs(sa).max())
+    assert max(errs) < 4 * errs[0]
+    assert max(errs) < (2e-2 if element == "linear" else 1e-4)

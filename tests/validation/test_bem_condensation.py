@@ -45,8 +45,43 @@ def test_condensed_equals_full_solve_infinite_with_insitu():
     nodes, F = full.nodal_forces(sol, ["wall"])
     cond = region(curves, infinite=True, insitu=insitu).condense(["wall"])
     u_c = cond.displacements(F)
-    assert np.abs(u_c - sol.u[nodes]).max() < 1e-9 * np.abs(sol.u).max()
+    diff = u_c - sol.u[nodes]
+    scale = np.abs(sol.u).max()
+    # the traction solve lets the discrete (round-off to O(h^p)) net traction act through
+    # ln r; the condensed inverse holds the net force at zero and u(infinity) = 0: they
+    # differ by a rigid translation of discretisation size only
+    assert np.abs(diff - diff.mean(axis=0)).max() < 1e-9 * scale
+    assert np.abs(diff.mean(axis=0)).max() < 1e-5 * scale
+    assert np.abs(cond.forces(u_c) - F).max() < 1e-9 * np.abs(F).max()
     assert cond.supported
+
+
+@pytest.mark.parametrize("radius", [0.5, 1.284, 5.0, 50.0])
+def test_infinite_region_stiffness_is_positive_and_unit_free(radius):
+    """Rigid translations of a hole wall in an infinite plane cost no force (2D); the
+    other modes are positive, whatever the size (no degenerate scale) and the unit."""
+    def stiffness(scale):
+        reg = region([circle((0, 0), radius * scale, "wall", size=radius * scale / 8)],
+                     infinite=True)
+        return reg.condense(["wall"]).K
+
+    Km = stiffness(1.0)
+    Kmm = stiffness(1000.0)  # the same hole in millimetres: K in N/mm per unit thickness
+    assert np.allclose(Kmm, Km, rtol=0, atol=1e-9 * np.abs(Km).max())
+    ev = np.sort(np.linalg.eigvalsh(0.5 * (Km + Km.T)))
+    assert np.abs(ev[:2]).max() < 1e-8 * ev[-1]
+    assert ev[2] > 1e-3 * ev[-1]
+    translation = np.tile([1.0, 0.0], Km.shape[0] // 2)
+    assert np.abs(Km @ translation).max() < 1e-9 * np.abs(Km).max()
+
+
+def test_displaced_lining_in_infinite_region_has_zero_net_force():
+    """A hole wall given a uniform displacement: the whole plane translates with it."""
+    reg = region([circle((0, 0), 5.0, "wall", size=0.5)], infinite=True,
+                 conditions={"wall": {"displacement": (1e-3, -2e-3)}})
+    sol = reg.solve()
+    assert np.abs(reg.total_traction(sol)).max() < 1e-6 * reg.material.E * 1e-3 / 5.0
+    assert sol.u_inf == pytest.approx([1e-3, -2e-3], rel=1e-9)
 
 
 def test_fixed_interface_in_insitu_stress_carries_the_insitu_forces():
@@ -99,7 +134,10 @@ def test_stiffness_symmetric_within_discretisation_and_positive_definite(infinit
             cond = reg.condense(["top"])
         Kc = cond.K
         asym.append(np.abs(Kc - Kc.T).max() / np.abs(Kc).max())
-        assert np.linalg.eigvalsh(0.5 * (Kc + Kc.T)).min() > 0
+        ev = np.sort(np.linalg.eigvalsh(0.5 * (Kc + Kc.T)))
+        n_free = 2 if infinite else 0  # rigid translations of an infinite plane cost nothing
+        assert np.abs(ev[:n_free]).max(initial=0) < 1e-8 * ev[-1]
+        assert ev[n_free] > 0
         assert cond.supported
     assert asym[-1] < 0.1
     assert asym[-1] < asym[0]

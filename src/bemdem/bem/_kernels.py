@@ -99,11 +99,11 @@ def _order(L, d):
 
 
 @njit(cache=True, inline="always")
-def _kelvin_UT(rx, ry, nx, ny, cu, ct, k34, k12):
+def _kelvin_UT(rx, ry, nx, ny, cu, ct, k34, k12, ell):
     r2 = rx * rx + ry * ry
     r = np.sqrt(r2)
     r1, r2_ = rx / r, ry / r
-    lnr = np.log(r)
+    lnr = np.log(r / ell)
     U11 = cu * (-k34 * lnr + r1 * r1)
     U12 = cu * (r1 * r2_)
     U22 = cu * (-k34 * lnr + r2_ * r2_)
@@ -117,7 +117,7 @@ def _kelvin_UT(rx, ry, nx, ny, cu, ct, k34, k12):
 
 
 @njit(cache=True)
-def _regular(X, conn, nen, e, px, py, cu, ct, k34, k12, glx, glw, Ue, Te, stack):
+def _regular(X, conn, nen, e, px, py, cu, ct, k34, k12, ell, glx, glw, Ue, Te, stack):
     """Add int U N_a dS and int T N_a dS over element e (P not on it) into Ue, Te [3,2,2]."""
     top = 0
     stack[0, 0], stack[0, 1], stack[0, 2] = -1.0, 1.0, 0.0
@@ -139,7 +139,7 @@ def _regular(X, conn, nen, e, px, py, cu, ct, k34, k12, glx, glw, Ue, Te, stack)
             xi = 0.5 * (a + b) + h * glx[n, g]
             x, y, J, nx, ny = geometry(X, conn, nen, e, xi)
             U11, U12, U22, T11, T12, T21, T22 = _kelvin_UT(
-                x - px, y - py, nx, ny, cu, ct, k34, k12
+                x - px, y - py, nx, ny, cu, ct, k34, k12, ell
             )
             N0, N1, N2, _, _, _ = shape(ne, xi)
             w = glw[n, g] * h * J
@@ -157,7 +157,8 @@ def _regular(X, conn, nen, e, px, py, cu, ct, k34, k12, glx, glw, Ue, Te, stack)
 
 
 @njit(cache=True)
-def _singular(X, conn, nen, e, xiP, px, py, cu, ct, k34, k12, glx, glw, lgx, lgw, Ue, Te):
+def _singular(X, conn, nen, e, xiP, px, py, cu, ct, k34, k12, ell, glx, glw, lgx, lgw, Ue,
+              Te):
     """Integrals over element e through P = x(xiP).
 
     Adds ``int T (N_a - N_a(xiP)) dS`` (bounded integrand) into Te and
@@ -179,9 +180,11 @@ def _singular(X, conn, nen, e, xiP, px, py, cu, ct, k34, k12, glx, glw, lgx, lgw
             xi = xiP + sgn * hside * s
             x, y, J, nx, ny = geometry(X, conn, nen, e, xi)
             rx, ry = x - px, y - py
-            U11, U12, U22, T11, T12, T21, T22 = _kelvin_UT(rx, ry, nx, ny, cu, ct, k34, k12)
+            U11, U12, U22, T11, T12, T21, T22 = _kelvin_UT(
+                rx, ry, nx, ny, cu, ct, k34, k12, ell
+            )
             # remove the singular ln r, keeping -(3-4nu) cu ln(r / (hside s)) as regular
-            lnq = np.log(hside * s)
+            lnq = np.log(hside * s / ell)
             U11 += cu * k34 * lnq
             U22 += cu * k34 * lnq
             N0, N1, N2, _, _, _ = shape(ne, xi)
@@ -216,7 +219,7 @@ def _singular(X, conn, nen, e, xiP, px, py, cu, ct, k34, k12, glx, glw, lgx, lgw
             xi = xiP + sgn * hside * s
             _, _, J, _, _ = geometry(X, conn, nen, e, xi)
             N0, N1, N2, _, _, _ = shape(ne, xi)
-            w = -ws * hside * J * cu * k34 * np.log(hside)
+            w = -ws * hside * J * cu * k34 * np.log(hside / ell)
             for a in range(ne):
                 Na = N0 if a == 0 else (N1 if a == 1 else N2)
                 Ue[a, 0, 0] += w * Na
@@ -224,7 +227,7 @@ def _singular(X, conn, nen, e, xiP, px, py, cu, ct, k34, k12, glx, glw, lgx, lgw
 
 
 @njit(parallel=True, cache=True)
-def assemble(X, conn, nen, tconn, col_x, col_e, col_xi, Gmod, nu, infinite,
+def assemble(X, conn, nen, tconn, col_x, col_e, col_xi, Gmod, nu, infinite, ell,
              glx, glw, lgx, lgw, H, G):
     """Collocation rows ``H u = G t`` for every collocation point (paper eqs. 2-3).
 
@@ -235,6 +238,8 @@ def assemble(X, conn, nen, tconn, col_x, col_e, col_xi, Gmod, nu, infinite,
         through each point and its local coordinate on them (-1 where unused)
     Gmod, nu : shear modulus and (effective) Poisson ratio
     infinite : 1 for an infinite region, 0 for a finite one
+    ell : length scale of the logarithm, ``ln(r / ell)`` (the region's size, so that the
+        result does not depend on the unit of length and no degenerate scale is met)
     H : [2R, 2N], G : [2R, 2Nt] output, zero on entry
     """
     R = col_x.shape[0]
@@ -257,7 +262,7 @@ def assemble(X, conn, nen, tconn, col_x, col_e, col_xi, Gmod, nu, infinite,
                 continue
             Ue[:] = 0.0
             Te[:] = 0.0
-            _regular(X, conn, nen, e, px, py, cu, ct, k34, k12, glx, glw, Ue, Te, stack)
+            _regular(X, conn, nen, e, px, py, cu, ct, k34, k12, ell, glx, glw, Ue, Te, stack)
             for a in range(nen[e]):
                 n = conn[e, a]
                 t = tconn[e, a]
@@ -275,7 +280,7 @@ def assemble(X, conn, nen, tconn, col_x, col_e, col_xi, Gmod, nu, infinite,
                 continue
             Ue[:] = 0.0
             Te[:] = 0.0
-            _singular(X, conn, nen, e, col_xi[p, k], px, py, cu, ct, k34, k12,
+            _singular(X, conn, nen, e, col_xi[p, k], px, py, cu, ct, k34, k12, ell,
                       glx, glw, lgx, lgw, Ue, Te)
             for a in range(nen[e]):
                 n = conn[e, a]
@@ -306,7 +311,7 @@ def _kron(i, j):
 
 @njit(cache=True)
 def _interior_one(X, conn, nen, tconn, Ub, Tb, px, py, sub, u0, gd, s0, p0,
-                  Gmod, nu, glx, glw, out_u, out_s, stack):
+                  Gmod, nu, ell, glx, glw, out_u, out_s, stack):
     """Somigliana displacement and stress at one interior point (densities Ub [N,2], Tb [Nt,2]).
 
     With ``sub`` the linear field ``u_L = u0 + gd (x - p0)``, ``t_L = s0 n`` is subtracted
@@ -364,7 +369,7 @@ def _interior_one(X, conn, nen, tconn, Ub, Tb, px, py, sub, u0, gd, s0, p0,
                     tt[1] -= s0[1, 0] * nx + s0[1, 1] * ny
                 rx, ry = x - px, y - py
                 U11, U12, U22, T11, T12, T21, T22 = _kelvin_UT(
-                    rx, ry, nx, ny, cu, ct, k34, k12
+                    rx, ry, nx, ny, cu, ct, k34, k12, ell
                 )
                 w = glw[n, g] * h * J
                 ux += w * (U11 * tt[0] + U12 * tt[1] - T11 * uu[0] - T12 * uu[1])
@@ -402,7 +407,7 @@ def _interior_one(X, conn, nen, tconn, Ub, Tb, px, py, sub, u0, gd, s0, p0,
 
 
 @njit(parallel=True, cache=True)
-def interior(X, conn, nen, tconn, Ub, Tb, pts, sub, u0, gd, s0, p0, Gmod, nu, glx, glw,
+def interior(X, conn, nen, tconn, Ub, Tb, pts, sub, u0, gd, s0, p0, Gmod, nu, ell, glx, glw,
              out_u, out_s):
     """Displacements [n, 2] and stresses [n, 3] (xx, yy, xy) at interior points ``pts``.
 
@@ -413,7 +418,7 @@ def interior(X, conn, nen, tconn, Ub, Tb, pts, sub, u0, gd, s0, p0, Gmod, nu, gl
     for i in prange(n):
         stack = np.zeros((_MAXSTACK, 3))
         _interior_one(X, conn, nen, tconn, Ub, Tb, pts[i, 0], pts[i, 1], sub[i], u0[i], gd[i],
-                      s0[i], p0[i], Gmod, nu, glx, glw, out_u[i], out_s[i], stack)
+                      s0[i], p0[i], Gmod, nu, ell, glx, glw, out_u[i], out_s[i], stack)
 
 
 @njit(cache=True)

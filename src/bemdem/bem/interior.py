@@ -78,14 +78,15 @@ def classify_points(region: BemRegion, pts: np.ndarray) -> np.ndarray:
     return np.where(on, ON_BOUNDARY, np.where(inside, INSIDE, OUTSIDE))
 
 
-def evaluate(region: BemRegion, sol: BoundarySolution, points, check: bool = True):
+def evaluate(region: BemRegion, sol: BoundarySolution, points, check: bool | None = True):
     """Induced displacement ``[n, 2]`` and total stress ``[n, 3]`` (xx, yy, xy) at points.
 
     Parameters
     ----------
     region, sol : the region and its boundary solution
     points : [n, 2] points inside the region or on its boundary
-    check : raise for points outside the region (else they come back as NaN)
+    check : raise for points outside the region (else they come back as NaN); None is
+        for the internal second pass of :func:`_linear_near_stress`
 
     Returns
     -------
@@ -94,7 +95,7 @@ def evaluate(region: BemRegion, sol: BoundarySolution, points, check: bool = Tru
     pts = np.atleast_2d(np.asarray(points, float))
     n = pts.shape[0]
     where = classify_points(region, pts)
-    if check and np.any(where == OUTSIDE):
+    if check and np.any(where == OUTSIDE):  # None and False skip the check
         bad = pts[where == OUTSIDE][:5].tolist()
         raise ModelError(f"point(s) {bad} lie outside subdomain '{region.name}'")
     m = region.mesh
@@ -130,20 +131,64 @@ def evaluate(region: BemRegion, sol: BoundarySolution, points, check: bool = Tru
             m.nodes, m.conn, m.nen, m.tconn, sol.u, sol.t, q, sub,
             np.ascontiguousarray(u0[idx]), np.ascontiguousarray(g0[idx]),
             np.ascontiguousarray(s0[idx]), np.ascontiguousarray(x0[idx]),
-            region.material.G, region.material.nu_eff, glx, glw, out_u, out_s,
+            region.material.G, region.material.nu_eff, region.ell, glx, glw, out_u, out_s,
         )
         s_int = np.empty((idx.size, 2, 2))
         s_int[:, 0, 0], s_int[:, 1, 1] = out_s[:, 0], out_s[:, 1]
         s_int[:, 0, 1] = s_int[:, 1, 0] = out_s[:, 2]
-        if not region.infinite:
+        if region.infinite:
+            out_u += sol.u_inf[None, :]
+        else:
             lin = u0[idx] + np.einsum("nij,nj->ni", g0[idx], q - x0[idx])
             out_u[sub] += lin[sub]
             s_int[sub] += s0[idx][sub]
         ua[idx] = out_u
         sa[idx] = s_int
+    lin_near = np.flatnonzero(near & (m.nen[ne] == 2))
+    if lin_near.size and check is not None:
+        sa[lin_near] = _linear_near_stress(region, sol, pa[lin_near], x0[lin_near],
+                                           nrm[lin_near], L[lin_near], s0[lin_near],
+                                           sa[lin_near])
     u[active] = ua
     sig[active] = sa + region.insitu[None, :, :]
     return u, _voigt(sig), where
+
+
+def _linear_near_stress(region, sol, p, x0, nrm, L, s0, fallback):
+    """Stress near linear elements by interpolation along the inward normal.
+
+    The displacement of linear elements kinks at the nodes, so the subtracted linear field
+    cannot match it on both sides and the hypersingular kernel leaves a ``ln(L / d)``
+    error as ``d -> 0``.  Instead the stress is interpolated, quadratically in the
+    distance d from the boundary point ``p0``, between the boundary stress at ``p0`` and
+    Somigliana values at ``L`` and ``2 L`` along the inward normal (``L`` the element
+    length), where the integrals are accurate.  Points whose normal line leaves the
+    region keep ``fallback``.
+    """
+    d = np.sum((p - x0) * -nrm, axis=1)
+    q1 = x0 - nrm * L[:, None]
+    q2 = x0 - nrm * 2 * L[:, None]
+    q = np.vstack([q1, q2])
+    ok = classify_points(region, q) == INSIDE
+    ok = ok[: len(p)] & ok[len(p):]
+    out = fallback.copy()
+    if not np.any(ok):
+        return out
+    _, sq, _ = evaluate(region, sol, np.vstack([q1[ok], q2[ok]]), check=None)
+    sq = _tensor(sq) - region.insitu[None, :, :]
+    k = int(np.count_nonzero(ok))
+    s1, s2 = sq[:k], sq[k:]
+    t = (d[ok] / L[ok])[:, None, None]
+    # Lagrange interpolation through t = 0, 1, 2
+    out[ok] = (s0[ok] * (t - 1) * (t - 2) / 2 - s1 * t * (t - 2) + s2 * t * (t - 1) / 2)
+    return out
+
+
+def _tensor(v: np.ndarray) -> np.ndarray:
+    t = np.empty((v.shape[0], 2, 2))
+    t[:, 0, 0], t[:, 1, 1] = v[:, 0], v[:, 1]
+    t[:, 0, 1] = t[:, 1, 0] = v[:, 2]
+    return t
 
 
 def _voigt(sig: np.ndarray) -> np.ndarray:

@@ -51,10 +51,13 @@ class BoundarySolution:
     ----------
     u : [N, 2] induced displacement at the mesh nodes, m
     t : [Nt, 2] induced traction at the traction nodes, Pa
+    u_inf : [2] rigid displacement at infinity of an infinite region (zero unless
+        displacements are prescribed on it: then the net traction vanishes instead)
     """
 
     u: np.ndarray
     t: np.ndarray
+    u_inf: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
 @dataclass
@@ -68,6 +71,8 @@ class _Pattern:
     lu: tuple
     u_cols: np.ndarray  # flat dof indices of unknown u
     t_cols: np.ndarray  # flat dof indices of unknown t
+    inf_comps: np.ndarray  # components of u_inf that are unknown (infinite regions)
+    resultant: np.ndarray  # [Nt] weights: net traction = sum_tn w t (infinite regions)
 
 
 @dataclass
@@ -85,7 +90,9 @@ class CondensedInterface:
     points : [nc, 2] their coordinates
     F0 : [nc, 2] nodal forces with the interface fixed (u = 0), eq. 22
     K : [2 nc, 2 nc] interface stiffness, eq. 22
-    supported : True when the region is held without the interface (K invertible)
+    supported : True when the region is held without the interface: K is invertible, or,
+        for an infinite region, invertible but for the rigid translations, which
+        :meth:`displacements` fixes by a zero displacement at infinity
     """
 
     names: tuple[str, ...]
@@ -100,6 +107,7 @@ class CondensedInterface:
     _pattern: _Pattern = field(repr=False)
     _u_known_vals: np.ndarray = field(repr=False)
     _t_given: np.ndarray = field(repr=False)
+    _inf_rows: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0, int))
 
     def forces(self, u: np.ndarray) -> np.ndarray:
         """Nodal forces ``[nc, 2]`` on the region for interface displacements ``u [nc, 2]``."""
@@ -114,7 +122,20 @@ class CondensedInterface:
                 f"{', '.join(self.names)}': it cannot take forces there (give it displacements)"
             )
         rhs = np.asarray(F, float).reshape(-1) - self.F0.reshape(-1)
-        return np.linalg.solve(self.K, rhs).reshape(-1, 2)
+        if self._inf_rows.size == 0:
+            return np.linalg.solve(self.K, rhs).reshape(-1, 2)
+        # infinite region: K is blind to rigid translations; pick the one that keeps
+        # the displacement at infinity zero
+        net = rhs.reshape(-1, 2).sum(axis=0)
+        scale = np.abs(rhs).sum() + np.abs(self.F0).sum() + 1e-300
+        if np.abs(net).max() > 1e-8 * scale:
+            raise SolverError(
+                f"the interface forces on infinite region '{self._region.name}' have a net "
+                f"resultant {net.tolist()} N that an infinite plane cannot balance"
+            )
+        A = np.vstack([self.K, self._X[self._inf_rows]])
+        b = np.concatenate([rhs, -self._x0[self._inf_rows]])
+        return np.linalg.lstsq(A, b, rcond=None)[0].reshape(-1, 2)
 
     def recover(self, u: np.ndarray) -> BoundarySolution:
         """Full boundary solution for the interface displacements ``u [nc, 2]``."""
@@ -163,6 +184,7 @@ class BemRegion:
                 f"subdomain '{name}': condition on unknown edge(s) {unknown}; edges are "
                 f"{mesh.names}"
             )
+        self.ell = float(np.hypot(*np.ptp(mesh.nodes, axis=0)))
         self._glx, self._glw = gauss_table(16)
         self._lgx, self._lgw = gauss_log(8)
         self._node_rows: tuple[np.ndarray, np.ndarray] | None = None
@@ -192,7 +214,7 @@ class BemRegion:
         G = np.zeros((2 * R, 2 * m.n_tnodes))
         K.assemble(
             m.nodes, m.conn, m.nen, m.tconn, col_x, col_e, col_xi,
-            self.material.G, self.material.nu_eff, 1.0 if self.infinite else 0.0,
+            self.material.G, self.material.nu_eff, 1.0 if self.infinite else 0.0, self.ell,
             self._glx, self._glw, self._lgx, self._lgw, H, G,
         )
         return H, G
@@ -293,6 +315,7 @@ class BemRegion:
             np.logical_or.at(u_known, m.conn[sel, a], dirichlet[sel])
             t_unknown[m.tconn[sel, a]] |= dirichlet[sel]
         extra_H, extra_G = [], []
+        self._extra_comps = []
         xi_in = np.where(m.nen == 3, -0.5, 0.0)
         for comp in range(2):
             cnt = np.bincount(
@@ -301,6 +324,7 @@ class BemRegion:
             for n in np.flatnonzero(cnt >= 2):
                 e = int(np.flatnonzero((m.conn[:, 0] == n) & m.elem_vertex_start)[0])
                 h, g = self._extra_row(e, float(xi_in[e]), comp)
+                self._extra_comps.append(comp)
                 extra_H.append(h)
                 extra_G.append(g)
         rows_H = np.vstack([H, *extra_H]) if extra_H else H
@@ -308,6 +332,26 @@ class BemRegion:
         u_cols = np.flatnonzero(~u_known.ravel())
         t_cols = np.flatnonzero(t_unknown.ravel())
         A = np.hstack([rows_H[:, u_cols], -rows_G[:, t_cols]])
+        inf_comps = np.zeros(0, dtype=np.int64)
+        resultant = np.zeros(m.n_tnodes)
+        if self.infinite:
+            inf_comps = np.flatnonzero(t_unknown.any(axis=0))
+            resultant = self.consistent_matrix(np.arange(m.n_elements)).sum(axis=0)
+        if inf_comps.size:
+            # exterior problem with bounded displacement: c u + int T u - int U t = u_inf and
+            # zero net traction, per component with prescribed displacements somewhere
+            row_comp = np.concatenate([np.tile([0, 1], m.n_nodes),
+                                       np.asarray(self._extra_comps, dtype=np.int64)])
+            cols = np.zeros((A.shape[0], inf_comps.size))
+            for k, c in enumerate(inf_comps):
+                cols[row_comp == c, k] = -1.0
+            rows = np.zeros((inf_comps.size, A.shape[1] + inf_comps.size))
+            t_comp = t_cols % 2
+            t_node = t_cols // 2
+            for k, c in enumerate(inf_comps):
+                sel = t_comp == c
+                rows[k, u_cols.size + np.flatnonzero(sel)] = resultant[t_node[sel]]
+            A = np.vstack([np.hstack([A, cols]), rows])
         if A.shape[0] != A.shape[1]:
             raise SolverError(
                 f"region '{self.name}': {A.shape[0]} equations for {A.shape[1]} unknowns "
@@ -316,22 +360,32 @@ class BemRegion:
         t0 = time.perf_counter()
         lu = sla.lu_factor(A, overwrite_a=True, check_finite=True)
         self.timings["factorisation"] = time.perf_counter() - t0
-        pat = _Pattern(u_known, t_unknown, rows_H, rows_G, lu, u_cols, t_cols)
+        pat = _Pattern(u_known, t_unknown, rows_H, rows_G, lu, u_cols, t_cols, inf_comps,
+                       resultant)
         self._patterns[key] = pat
         return pat
 
     def _rhs(self, pat: _Pattern, u_val: np.ndarray, t_val: np.ndarray) -> np.ndarray:
         uk = np.flatnonzero(pat.u_known.ravel())
         tk = np.flatnonzero(~pat.t_unknown.ravel())
-        return pat.rows_G[:, tk] @ t_val.ravel()[tk] - pat.rows_H[:, uk] @ u_val.ravel()[uk]
+        b = pat.rows_G[:, tk] @ t_val.ravel()[tk] - pat.rows_H[:, uk] @ u_val.ravel()[uk]
+        if pat.inf_comps.size:
+            tn, tc = tk // 2, tk % 2
+            known = t_val.ravel()[tk]
+            net = [-np.sum(pat.resultant[tn[tc == c]] * known[tc == c]) for c in pat.inf_comps]
+            b = np.concatenate([b, net])
+        return b
 
     def _unpack(self, pat: _Pattern, x, u_val, t_val) -> BoundarySolution:
         u = u_val.ravel().copy()
         t = t_val.ravel().copy()
         nu = pat.u_cols.size
+        nt = pat.t_cols.size
         u[pat.u_cols] = x[:nu]
-        t[pat.t_cols] = x[nu:]
-        return BoundarySolution(u.reshape(-1, 2), t.reshape(-1, 2))
+        t[pat.t_cols] = x[nu:nu + nt]
+        u_inf = np.zeros(2)
+        u_inf[pat.inf_comps] = x[nu + nt:]
+        return BoundarySolution(u.reshape(-1, 2), t.reshape(-1, 2), u_inf)
 
     # ------------------------------------------------------------------ public
     def is_supported(self, interface: tuple[str, ...] = ()) -> bool:
@@ -437,7 +491,10 @@ class BemRegion:
         u_val, t_val = self._given_values(names)
         x0 = sla.lu_solve(pat.lu, self._rhs(pat, u_val, t_val))
         dofs = (2 * nodes[:, None] + np.arange(2)[None, :]).ravel()
-        X = sla.lu_solve(pat.lu, -pat.rows_H[:, dofs])
+        Bc = -pat.rows_H[:, dofs]
+        if pat.inf_comps.size:
+            Bc = np.vstack([Bc, np.zeros((pat.inf_comps.size, dofs.size))])
+        X = sla.lu_solve(pat.lu, Bc)
         n_u = pat.u_cols.size
         Mx = self.consistent_matrix(els)[nodes] * self.thickness  # [nc, Nt]
         # interface traction unknowns: position of each (tnode, comp) in x
@@ -455,6 +512,7 @@ class BemRegion:
             names=names, nodes=nodes, points=m.nodes[nodes].copy(), F0=F0.reshape(-1, 2),
             K=Kc, supported=self.is_supported(), _x0=x0, _X=X, _region=self,
             _pattern=pat, _u_known_vals=u_val, _t_given=t_val,
+            _inf_rows=n_u + pat.t_cols.size + np.arange(pat.inf_comps.size),
         )
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bemdem.bem.interior import OUTSIDE, classify_points
+from bemdem.bem.interior import INSIDE, OUTSIDE, classify_points
 from bemdem.bem.mesh import CurveSpec, build_mesh
 from bemdem.bem.region import BemRegion, EdgeCondition
 from bemdem.elastic import Elastic
@@ -90,7 +90,10 @@ def build_regions(model: Model) -> dict[str, BemRegion]:
 
 
 def locate_probes(model: Model, regions: dict[str, BemRegion]) -> list[tuple[str, np.ndarray]]:
-    """For every probe point, the region that contains it (first in model order).
+    """For every probe point, the region that contains it.
+
+    A point on the shared boundary of two regions belongs to the first; a point inside one
+    region and inside or on another is an error (the subdomains overlap).
 
     Returns
     -------
@@ -99,24 +102,25 @@ def locate_probes(model: Model, regions: dict[str, BemRegion]) -> list[tuple[str
     Raises
     ------
     ModelError
-        Naming each probe point that lies outside every region.
+        Naming each probe point that lies outside every region, or in overlapping ones.
     """
     out = []
     bad = []
     for k, probe in enumerate(model.output.probes):
         pts = np.asarray(probe.points, float)
-        owner = np.full(len(pts), "", dtype=object)
-        for rname, reg in regions.items():
-            free = owner == ""
-            if not np.any(free):
-                break
-            w = classify_points(reg, pts[free])
-            idx = np.flatnonzero(free)[w != OUTSIDE]
-            owner[idx] = rname
+        codes = {rname: classify_points(reg, pts) for rname, reg in regions.items()}
         for j, p in enumerate(pts):
-            if owner[j] == "":
-                bad.append(f"output.probes.{k}.points.{j} {p.tolist()} ('{probe.name}')")
-            out.append((str(owner[j]), p))
+            holders = [rn for rn, c in codes.items() if c[j] != OUTSIDE]
+            inside = [rn for rn in holders if codes[rn][j] == INSIDE]
+            key = f"output.probes.{k}.points.{j} {p.tolist()} ('{probe.name}')"
+            if not holders:
+                bad.append(key)
+            elif inside and len(holders) > 1:
+                raise ModelError(
+                    f"{key} lies in subdomains {', '.join(repr(h) for h in holders)}, which "
+                    "overlap there; subdomains must not overlap"
+                )
+            out.append((holders[0] if holders else "", p))
     if bad:
         raise ModelError("probe point(s) outside every region: " + "; ".join(bad[:10]))
     return out
