@@ -1,0 +1,457 @@
+"""Numba kernels of the bonded-disc DEM (private; plain arrays in and out).
+
+Contact kinematics of discs i, j (radii r_i, r_j) at distance d along the unit normal
+``n = (x_j - x_i) / d`` with tangent ``t = (-n_y, n_x)``:
+
+    v_n = (v_j - v_i) . n
+    v_t = (v_j - v_i) . t - (omega_i r_i + omega_j r_j)
+
+Forces are stored as scalars in the (n, t) frame of the contact, ``f_n`` tension
+positive and ``f_t`` the tangential spring force; the force on i is ``f_n n + f_t t``
+and on j its opposite; the moments are ``M_i = r_i f_t``, ``M_j = r_j f_t`` (Onate &
+Rojek 2004, section 3; paper section 3).
+
+Bonded (intact) contact, elastic and perfectly brittle::
+
+    f_n = k_n (d - d_0),   f_t <- f_t + k_t v_t dt,   broken if f_n > R_n (tension)
+    or |f_t| > R_t (shear)
+
+Unbonded (never bonded, or broken): compression-only normal spring and Coulomb friction
+with an incremental tangential spring::
+
+    f_n = -k_n max(r_i + r_j - d, 0),   f_t <- clip(f_t + k_t v_t dt, -mu |f_n|, mu |f_n|)
+
+Time integration is the central-difference scheme of paper eqs. 7-12 (half-step
+velocities) with optional Cundall local damping ``F <- F - alpha |F| sign(v)`` applied per
+degree of freedom (Cundall 1987; Potyondy & Cundall 2004, eq. 4).
+"""
+
+import numpy as np
+from numba import njit, prange
+
+INTACT = 0
+BROKEN_TENSION = 1
+BROKEN_SHEAR = 2
+
+
+@njit(cache=True, inline="always")
+def _frame(x0, u, i, j):
+    dx = (x0[j, 0] + u[j, 0]) - (x0[i, 0] + u[i, 0])
+    dy = (x0[j, 1] + u[j, 1]) - (x0[i, 1] + u[i, 1])
+    d = np.sqrt(dx * dx + dy * dy)
+    return d, dx / d, dy / d
+
+
+@njit(cache=True, inline="always")
+def _frictional(fn_el, ft, kt, vt, dt, mu):
+    """Coulomb-limited incremental tangential spring for a compressive normal force."""
+    ft = ft + kt * vt * dt
+    lim = mu * abs(fn_el)
+    if ft > lim:
+        ft = lim
+    elif ft < -lim:
+        ft = -lim
+    return ft
+
+
+@njit(parallel=True, cache=True)
+def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
+                damp_n, damp_t, t_now, dt, out_f, out_mi, out_mj, t_break, x_break):
+    """Forces of every bond (intact or broken) on its first particle ``[b, 2]`` and moments.
+
+    ``rn``, ``rt`` are the tensile and shear strengths (forces; ``inf`` never breaks),
+    ``damp_n``, ``damp_t`` viscous contact damping ratios (0 for none):
+    ``c = 2 xi sqrt(m_i m_j / (m_i + m_j) k)``.  Breaks are recorded in ``state``,
+    ``t_break`` and ``x_break`` (the contact point).
+    """
+    nb = bi.shape[0]
+    for b in prange(nb):
+        i = bi[b]
+        j = bj[b]
+        d, nx, ny = _frame(x0, u, i, j)
+        tx, ty = -ny, nx
+        dvx = v[j, 0] - v[i, 0]
+        dvy = v[j, 1] - v[i, 1]
+        vn = dvx * nx + dvy * ny
+        vt = dvx * tx + dvy * ty - (om[i] * r[i] + om[j] * r[j])
+        f_t = ft[b]
+        if state[b] == INTACT:
+            fn = kn[b] * (d - d0[b])
+            f_t = f_t + kt[b] * vt * dt
+            if fn > rn:
+                state[b] = BROKEN_TENSION
+            elif abs(f_t) > rt:
+                state[b] = BROKEN_SHEAR
+            if state[b] != INTACT:
+                t_break[b] = t_now
+                x_break[b, 0] = x0[i, 0] + u[i, 0] + r[i] * nx
+                x_break[b, 1] = x0[i, 1] + u[i, 1] + r[i] * ny
+                f_t = ft[b]
+        if state[b] != INTACT:
+            ov = r[i] + r[j] - d
+            if ov > 0.0:
+                fn = -kn[b] * ov
+                f_t = _frictional(fn, f_t, kt[b], vt, dt, mu)
+            else:
+                fn = 0.0
+                f_t = 0.0
+        ft[b] = f_t
+        if damp_n > 0.0 or damp_t > 0.0:
+            meff = m[i] * m[j] / (m[i] + m[j])
+            if state[b] == INTACT or r[i] + r[j] - d > 0.0:
+                fn += 2.0 * damp_n * np.sqrt(meff * kn[b]) * vn
+                f_t += 2.0 * damp_t * np.sqrt(meff * kt[b]) * vt
+        out_f[b, 0] = fn * nx + f_t * tx
+        out_f[b, 1] = fn * ny + f_t * ty
+        out_mi[b] = r[i] * f_t
+        out_mj[b] = r[j] * f_t
+
+
+@njit(parallel=True, cache=True)
+def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
+                out_f, out_mi, out_mj):
+    """Forces of unbonded neighbour pairs (compression only, Coulomb friction)."""
+    nc = ci.shape[0]
+    for c in prange(nc):
+        i = ci[c]
+        j = cj[c]
+        d, nx, ny = _frame(x0, u, i, j)
+        ov = r[i] + r[j] - d
+        if ov <= 0.0:
+            ft[c] = 0.0
+            out_f[c, 0] = 0.0
+            out_f[c, 1] = 0.0
+            out_mi[c] = 0.0
+            out_mj[c] = 0.0
+            continue
+        tx, ty = -ny, nx
+        dvx = v[j, 0] - v[i, 0]
+        dvy = v[j, 1] - v[i, 1]
+        vn = dvx * nx + dvy * ny
+        vt = dvx * tx + dvy * ty - (om[i] * r[i] + om[j] * r[j])
+        fn = -kn * ov
+        f_t = _frictional(fn, ft[c], kt, vt, dt, mu)
+        ft[c] = f_t
+        if damp_n > 0.0 or damp_t > 0.0:
+            meff = m[i] * m[j] / (m[i] + m[j])
+            fn += 2.0 * damp_n * np.sqrt(meff * kn) * vn
+            f_t += 2.0 * damp_t * np.sqrt(meff * kt) * vt
+        out_f[c, 0] = fn * nx + f_t * tx
+        out_f[c, 1] = fn * ny + f_t * ty
+        out_mi[c] = r[i] * f_t
+        out_mj[c] = r[j] * f_t
+
+
+@njit(parallel=True, cache=True)
+def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
+              bptr, bid, bsgn, bf, bmi, bmj, cptr, cid, csgn, cf, cmi, cmj,
+              walls, wall_ft, kn_w, kt_w, mu_w, alpha, dt, x_build,
+              out_fres, out_work, out_drift):
+    """Sum the forces on every particle and advance it one step (paper eqs. 7-12).
+
+    Parameters
+    ----------
+    fix : [n, 3] int8, 1 where x, y or the rotation is prescribed (velocity ``vpres``
+        [n, 3]: vx, vy, omega)
+    f_ext, m_ext : external force [n, 2] and moment [n], multiplied by ``scale``
+    bptr, bid, bsgn : CSR incidence of particles in bonds (sign +1 for the bond's first
+        particle, -1 for its second); ``bf`` [b, 2], ``bmi``, ``bmj`` bond forces on the
+        first particle and moments; likewise ``c*`` for unbonded pairs
+    walls : [w, 5] rows (px, py, nx, ny, vt) of straight walls through p with unit normal
+        n into the domain; ``wall_ft`` [n, w] their tangential spring forces
+    alpha : Cundall local damping coefficient
+    x_build : [n, 2] displacement at the last neighbour-list build
+    out_fres : [n] magnitude of the unbalanced force (free degrees of freedom)
+    out_work : [n] accumulated work of the external forces
+    out_drift : [n] distance moved since the last neighbour-list build
+    """
+    n = x0.shape[0]
+    nw = walls.shape[0]
+    for i in prange(n):
+        fx = scale * f_ext[i, 0]
+        fy = scale * f_ext[i, 1]
+        mz = scale * m_ext[i]
+        for k in range(bptr[i], bptr[i + 1]):
+            b = bid[k]
+            if bsgn[k] > 0:
+                fx += bf[b, 0]
+                fy += bf[b, 1]
+                mz += bmi[b]
+            else:
+                fx -= bf[b, 0]
+                fy -= bf[b, 1]
+                mz += bmj[b]
+        for k in range(cptr[i], cptr[i + 1]):
+            c = cid[k]
+            if csgn[k] > 0:
+                fx += cf[c, 0]
+                fy += cf[c, 1]
+                mz += cmi[c]
+            else:
+                fx -= cf[c, 0]
+                fy -= cf[c, 1]
+                mz += cmj[c]
+        px = x0[i, 0] + u[i, 0]
+        py = x0[i, 1] + u[i, 1]
+        for w in range(nw):
+            wnx, wny = walls[w, 2], walls[w, 3]
+            ov = r[i] - ((px - walls[w, 0]) * wnx + (py - walls[w, 1]) * wny)
+            if ov > 0.0:
+                fn = kn_w * ov
+                wtx, wty = -wny, wnx
+                vt = (v[i, 0] * wtx + v[i, 1] * wty) + om[i] * r[i] - walls[w, 4]
+                f_t = _frictional(fn, wall_ft[i, w], kt_w, -vt, dt, mu_w)
+                wall_ft[i, w] = f_t
+                fx += fn * wnx + f_t * wtx
+                fy += fn * wny + f_t * wty
+                mz -= r[i] * f_t
+            else:
+                wall_ft[i, w] = 0.0
+        res = 0.0
+        if fix[i, 0] == 0:
+            res += fx * fx
+        if fix[i, 1] == 0:
+            res += fy * fy
+        out_fres[i] = np.sqrt(res)
+        if alpha > 0.0:
+            fx -= alpha * abs(fx) * np.sign(v[i, 0])
+            fy -= alpha * abs(fy) * np.sign(v[i, 1])
+            mz -= alpha * abs(mz) * np.sign(om[i])
+        if fix[i, 0] == 0:
+            v[i, 0] += fx / m[i] * dt
+        else:
+            v[i, 0] = vpres[i, 0]
+        if fix[i, 1] == 0:
+            v[i, 1] += fy / m[i] * dt
+        else:
+            v[i, 1] = vpres[i, 1]
+        if fix[i, 2] == 0:
+            om[i] += mz / inertia[i] * dt
+        else:
+            om[i] = vpres[i, 2]
+        dux = v[i, 0] * dt
+        duy = v[i, 1] * dt
+        out_work[i] += scale * (f_ext[i, 0] * dux + f_ext[i, 1] * duy + m_ext[i] * om[i] * dt)
+        u[i, 0] += dux
+        u[i, 1] += duy
+        th[i] += om[i] * dt
+        ddx = u[i, 0] - x_build[i, 0]
+        ddy = u[i, 1] - x_build[i, 1]
+        out_drift[i] = np.sqrt(ddx * ddx + ddy * ddy)
+
+
+# ---------------------------------------------------------------- neighbour search
+@njit(cache=True)
+def _cells(pos, cell):
+    lo_x = pos[:, 0].min()
+    lo_y = pos[:, 1].min()
+    nx = int((pos[:, 0].max() - lo_x) / cell) + 1
+    ny = int((pos[:, 1].max() - lo_y) / cell) + 1
+    n = pos.shape[0]
+    cid = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        cx = int((pos[i, 0] - lo_x) / cell)
+        cy = int((pos[i, 1] - lo_y) / cell)
+        cid[i] = cy * nx + cx
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    for i in range(n):
+        count[cid[i] + 1] += 1
+    for k in range(nx * ny):
+        count[k + 1] += count[k]
+    order = np.empty(n, dtype=np.int64)
+    fill = count[:-1].copy()
+    for i in range(n):
+        order[fill[cid[i]]] = i
+        fill[cid[i]] += 1
+    return lo_x, lo_y, nx, ny, cid, count, order
+
+
+@njit(cache=True, inline="always")
+def _scan_pairs(i, pos, r, skin, cid, nx, ny, start, order, bptr, bpartner, fill, slot0,
+                ci, cj, ft, old_ptr, old_j, old_ft):
+    """Count (``fill`` False) or write (``fill`` True, from ``slot0``) the pairs of i."""
+    c = cid[i]
+    cx = c % nx
+    cy = c // nx
+    cnt = 0
+    for oy in range(-1, 2):
+        yy = cy + oy
+        if yy < 0 or yy >= ny:
+            continue
+        for ox in range(-1, 2):
+            xx = cx + ox
+            if xx < 0 or xx >= nx:
+                continue
+            cc = yy * nx + xx
+            for k in range(start[cc], start[cc + 1]):
+                j = order[k]
+                if j <= i:
+                    continue
+                dx = pos[j, 0] - pos[i, 0]
+                dy = pos[j, 1] - pos[i, 1]
+                lim = r[i] + r[j] + skin
+                if dx * dx + dy * dy >= lim * lim:
+                    continue
+                bonded = False
+                for q in range(bptr[i], bptr[i + 1]):
+                    if bpartner[q] == j:
+                        bonded = True
+                        break
+                if bonded:
+                    continue
+                if fill:
+                    slot = slot0 + cnt
+                    ci[slot] = i
+                    cj[slot] = j
+                    ft[slot] = 0.0
+                    for q in range(old_ptr[i], old_ptr[i + 1]):
+                        if old_j[q] == j:
+                            ft[slot] = old_ft[q]
+                            break
+                cnt += 1
+    return cnt
+
+
+@njit(parallel=True, cache=True)
+def neighbour_pairs(pos, r, skin, bptr, bpartner, old_ptr, old_j, old_ft):
+    """Unbonded pairs ``i < j`` with gap ``d - r_i - r_j < skin`` by a cell list.
+
+    Bonded partners (``bpartner`` in CSR ``bptr``) are left out; the tangential spring
+    force of a pair present in the previous list (CSR ``old_ptr`` by first particle,
+    second particles ``old_j``, forces ``old_ft``) is carried over.
+
+    Returns
+    -------
+    ci, cj [c] int64 (grouped by ci, ascending), ft [c], ptr [n + 1] (CSR by ci)
+    """
+    n = pos.shape[0]
+    cell = 2.0 * r.max() + skin
+    lo_x, lo_y, nx, ny, cid, start, order = _cells(pos, cell)
+    deg = np.zeros(n + 1, dtype=np.int64)
+    e_i = np.zeros(0, dtype=np.int64)
+    e_f = np.zeros(0)
+    for i in prange(n):
+        deg[i + 1] = _scan_pairs(i, pos, r, skin, cid, nx, ny, start, order, bptr, bpartner,
+                                 False, 0, e_i, e_i, e_f, old_ptr, old_j, old_ft)
+    for k in range(n):
+        deg[k + 1] += deg[k]
+    total = deg[n]
+    ci = np.empty(total, dtype=np.int64)
+    cj = np.empty(total, dtype=np.int64)
+    ft = np.zeros(total)
+    for i in prange(n):
+        _scan_pairs(i, pos, r, skin, cid, nx, ny, start, order, bptr, bpartner, True, deg[i],
+                    ci, cj, ft, old_ptr, old_j, old_ft)
+    return ci, cj, ft, deg
+
+
+@njit(cache=True)
+def incidence(n, ci, cj):
+    """CSR of the pairs each particle takes part in: ptr [n+1], ids, signs (+1 first)."""
+    deg = np.zeros(n + 1, dtype=np.int64)
+    for c in range(ci.shape[0]):
+        deg[ci[c] + 1] += 1
+        deg[cj[c] + 1] += 1
+    for k in range(n):
+        deg[k + 1] += deg[k]
+    fill = deg[:-1].copy()
+    ids = np.empty(2 * ci.shape[0], dtype=np.int64)
+    sgn = np.empty(2 * ci.shape[0], dtype=np.int8)
+    for c in range(ci.shape[0]):
+        a = ci[c]
+        ids[fill[a]] = c
+        sgn[fill[a]] = 1
+        fill[a] += 1
+        b = cj[c]
+        ids[fill[b]] = c
+        sgn[fill[b]] = -1
+        fill[b] += 1
+    return deg, ids, sgn
+
+
+@njit(cache=True)
+def partners(n, ptr, ids, sgn, ci, cj):
+    """For each particle, its partner in every pair of the incidence CSR."""
+    out = np.empty(ids.shape[0], dtype=np.int64)
+    for i in range(n):
+        for k in range(ptr[i], ptr[i + 1]):
+            c = ids[k]
+            out[k] = cj[c] if sgn[k] > 0 else ci[c]
+    return out
+
+
+# ---------------------------------------------------------------- diagnostics
+@njit(cache=True)
+def critical_step_bound(x0, u, r, m, inertia, bi, bj, kn, kt, state, ci, cj, kn_c, kt_c,
+                        kn_w, n_walls):
+    """Largest eigenvalue bound of ``M^-1 K`` (Gershgorin, symmetric scaling).
+
+    Each contact contributes ``k g g^T`` with ``g_n = (-n, n, 0, 0)`` and
+    ``g_t = (-t, t, -r_i, -r_j)`` on (u_i, u_j, theta_i, theta_j); the row sums of
+    ``|D^-1/2 K D^-1/2|`` bound the squared angular frequency, so
+    ``dt_crit = 2 / sqrt(max row sum)``.
+    """
+    n = x0.shape[0]
+    rows = np.zeros((n, 3))
+    for p in range(2):
+        nb = bi.shape[0] if p == 0 else ci.shape[0]
+        for b in range(nb):
+            i = bi[b] if p == 0 else ci[b]
+            j = bj[b] if p == 0 else cj[b]
+            k_n = kn[b] if p == 0 else kn_c
+            k_t = kt[b] if p == 0 else kt_c
+            d, nx, ny = _frame(x0, u, i, j)
+            tx, ty = -ny, nx
+            s = np.array([np.sqrt(m[i]), np.sqrt(m[i]), np.sqrt(m[j]), np.sqrt(m[j]),
+                          np.sqrt(inertia[i]), np.sqrt(inertia[j])])
+            gn = np.array([-nx, -ny, nx, ny, 0.0, 0.0]) / s
+            gt = np.array([-tx, -ty, tx, ty, -r[i], -r[j]]) / s
+            an = np.abs(gn).sum()
+            at = np.abs(gt).sum()
+            dofs = ((i, 0), (i, 1), (j, 0), (j, 1), (i, 2), (j, 2))
+            for a in range(6):
+                pi, pd = dofs[a]
+                rows[pi, pd] += k_n * abs(gn[a]) * an + k_t * abs(gt[a]) * at
+    lam = 0.0
+    for i in range(n):
+        rows[i, 0] += n_walls * kn_w / m[i]
+        rows[i, 1] += n_walls * kn_w / m[i]
+        for a in range(3):
+            lam = max(lam, rows[i, a])
+    return lam
+
+
+@njit(cache=True)
+def strain_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, ft, state, ci, cj, kn_c, kt_c, ftc,
+                  mu, dt):
+    """Elastic energy of the springs, ``f_n^2 / (2 k_n) + f_t^2 / (2 k_t)`` summed.
+
+    The stored tangential forces belong to the last force evaluation (one step behind the
+    positions); they are advanced here by ``k_t v_t dt`` with the current half-step
+    velocities (and the Coulomb limit for unbonded contacts), so that the energy is that
+    of the current configuration, as the leapfrog scheme pairs them.
+    """
+    e = 0.0
+    for p in range(2):
+        nb = bi.shape[0] if p == 0 else ci.shape[0]
+        for b in range(nb):
+            i = bi[b] if p == 0 else ci[b]
+            j = bj[b] if p == 0 else cj[b]
+            k_n = kn[b] if p == 0 else kn_c
+            k_t = kt[b] if p == 0 else kt_c
+            f_t = ft[b] if p == 0 else ftc[b]
+            d, nx, ny = _frame(x0, u, i, j)
+            tx, ty = -ny, nx
+            vt = ((v[j, 0] - v[i, 0]) * tx + (v[j, 1] - v[i, 1]) * ty
+                  - (om[i] * r[i] + om[j] * r[j]))
+            if p == 0 and state[b] == INTACT:
+                fn = k_n * (d - d0[b])
+                f_t = f_t + k_t * vt * dt
+            else:
+                ov = r[i] + r[j] - d
+                if ov <= 0.0:
+                    continue
+                fn = -k_n * ov
+                f_t = _frictional(fn, f_t, k_t, vt, dt, mu)
+            e += 0.5 * fn * fn / k_n + 0.5 * f_t * f_t / k_t
+    return e

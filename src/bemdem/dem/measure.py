@@ -1,0 +1,59 @@
+"""Continuum quantities measured on a disc assembly."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bemdem.dem.simulation import Simulation
+
+__all__ = ["contact_forces", "mean_stress", "mean_stress_circle", "mean_displacement"]
+
+
+def contact_forces(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every active contact: first and second particle ids and the force on the first.
+
+    Returns ``(i [c], j [c], f [c, 2])`` for bonds (intact or broken, non-zero force) and
+    touching unbonded pairs, from the last step's force evaluation.
+    """
+    b = sim.bonds
+    i = np.concatenate([b.i, sim._ci])
+    j = np.concatenate([b.j, sim._cj])
+    f = np.vstack([sim._bf, sim._cf])
+    act = np.any(f != 0, axis=1)
+    return i[act], j[act], f[act]
+
+
+def mean_stress(sim: Simulation, inside, area: float) -> np.ndarray:
+    """Love-Weber mean stress ``sigma = (1 / (A t)) sum_c f^c (x_j - x_i)`` [2, 2].
+
+    Sums over the contacts whose contact point (midpoint of the centres) satisfies
+    ``inside(points) -> bool``; ``f^c`` is the force on the first particle of the pair
+    (towards the second in tension), so tension is positive (Potyondy & Cundall 2004,
+    eq. 10; Bagi 1996).  The result is symmetrised.
+    """
+    i, j, f = contact_forces(sim)
+    x = sim.discs.positions
+    mid = 0.5 * (x[i] + x[j])
+    sel = np.asarray(inside(mid), bool)
+    s = np.einsum("ci,cj->ij", f[sel], (x[j] - x[i])[sel]) / (area * sim.discs.thickness)
+    return 0.5 * (s + s.T)
+
+
+def mean_stress_circle(sim: Simulation, center, radius: float) -> np.ndarray:
+    """Love-Weber mean stress over a measurement circle (contacts whose point lies in it).
+
+    The area is the circle's, so the figure is unbiased only where the circle is filled;
+    use it away from free boundaries, over several particle diameters.
+    """
+    c = np.asarray(center, float)
+    return mean_stress(sim, lambda p: np.linalg.norm(p - c, axis=1) < radius,
+                       np.pi * radius**2)
+
+
+def mean_displacement(sim: Simulation, center, radius: float) -> np.ndarray:
+    """Mean displacement [2] of the discs whose centres lie within ``radius`` of ``center``."""
+    x = sim.discs.positions
+    sel = np.linalg.norm(x - np.asarray(center, float), axis=1) < radius
+    if not np.any(sel):
+        return np.full(2, np.nan)
+    return sim.discs.u[sel].mean(axis=0)

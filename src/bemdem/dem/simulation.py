@@ -1,0 +1,250 @@
+"""The explicit DEM solver: neighbour lists, contact forces, central differences.
+
+One :class:`Simulation` owns a :class:`~bemdem.dem.state.Discs` state, its
+:class:`~bemdem.dem.bonds.Bonds`, the unbonded neighbour pairs (rebuilt by a cell list
+with a skin when a particle has moved half the skin since the last build) and the time.
+Each step computes the bond and pair forces (numba, in parallel over contacts), then
+sums them per particle and advances it by paper eqs. 7-12 (in parallel over particles).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from bemdem.dem import _kernels as K
+from bemdem.dem.bonds import Bonds, ContactLaw
+from bemdem.dem.state import Discs
+from bemdem.errors import ModelError, SolverError
+
+__all__ = ["Damping", "Wall", "Simulation"]
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Energy dissipation for quasi-static or dynamic runs.
+
+    ``kind``:
+
+    - ``"local"``: Cundall's non-viscous damping, ``F_d = F - alpha |F| sign(v)`` per degree
+      of freedom (Cundall 1987), ``coefficient`` = alpha in [0, 1);
+    - ``"viscous"``: contact dashpots ``c = 2 xi sqrt(m_eff k)`` in parallel with both
+      springs, ``coefficient`` = the damping ratio xi >= 0;
+    - ``"none"``.
+    """
+
+    kind: str = "local"
+    coefficient: float = 0.7
+
+    def __post_init__(self):
+        if self.kind not in ("local", "viscous", "none"):
+            raise ModelError(f"damping kind must be local, viscous or none (got {self.kind!r})")
+        if self.kind == "local" and not 0 <= self.coefficient < 1:
+            raise ModelError(
+                f"local damping coefficient must be in [0, 1) (got {self.coefficient})"
+            )
+        if self.kind == "viscous" and not self.coefficient >= 0:
+            raise ModelError(f"viscous damping ratio must be >= 0 (got {self.coefficient})")
+
+
+@dataclass
+class Wall:
+    """A straight rigid wall through ``point`` with unit ``normal`` pointing into the domain,
+    moving at ``velocity``; linear spring contact with Coulomb friction."""
+
+    point: tuple[float, float]
+    normal: tuple[float, float]
+    velocity: tuple[float, float] = (0.0, 0.0)
+
+
+class Simulation:
+    """Explicit dynamics of bonded discs.
+
+    Parameters
+    ----------
+    discs : the particle state (modified in place as the simulation runs)
+    bonds : the bonds (modified in place: tangential forces, breaks)
+    law : spring constants, strengths and friction; unbonded pairs use ``law.kn``, ``law.kt``
+    damping : local (default, alpha = 0.7), viscous or none
+    walls : optional rigid walls (same kn, kt and friction as the particles)
+    dt : time step; default ``safety * dt_crit``; a step above ``dt_crit`` is refused
+    safety : fraction of the critical step used by default
+    skin : neighbour-list skin, m (default a tenth of the mean radius)
+    """
+
+    def __init__(self, discs: Discs, bonds: Bonds, law: ContactLaw,
+                 damping: Damping | None = None, walls=(), dt: float | None = None,
+                 safety: float = 0.8, skin: float | None = None):
+        self.discs = discs
+        self.bonds = bonds
+        self.law = law
+        self.damping = damping or Damping()
+        self.walls = list(walls)
+        self.time = 0.0
+        self.steps = 0
+        self.skin = float(skin) if skin is not None else 0.1 * float(np.mean(discs.radius))
+        if not self.skin > 0:
+            raise ModelError(f"neighbour skin must be positive (got {self.skin})")
+        n = discs.n
+        self._wall_arr = np.zeros((len(self.walls), 5))
+        self._wall_ft = np.zeros((n, len(self.walls)))
+        self._sync_walls()
+        self._bptr, self._bid, self._bsgn = K.incidence(n, bonds.i, bonds.j)
+        self._bpartner = K.partners(n, self._bptr, self._bid, self._bsgn, bonds.i, bonds.j)
+        nb = bonds.n
+        self._bf = np.zeros((nb, 2))
+        self._bmi = np.zeros(nb)
+        self._bmj = np.zeros(nb)
+        self._ci = np.zeros(0, dtype=np.int64)
+        self._cj = np.zeros(0, dtype=np.int64)
+        self._cft = np.zeros(0)
+        self._cptr_first = np.zeros(n + 1, dtype=np.int64)
+        self.rebuilds = 0
+        self._rebuild()
+        self.fres = np.zeros(n)
+        self.work = np.zeros(n)
+        self._drift = np.zeros(n)
+        self.dt_crit = self.critical_time_step()
+        if dt is None:
+            if not np.isfinite(self.dt_crit):
+                raise ModelError(
+                    "no bond, contact or wall to estimate the critical time step from; give dt"
+                )
+            dt = safety * self.dt_crit
+        if not dt > 0:
+            raise ModelError(f"time step must be positive (got {dt})")
+        if dt > self.dt_crit:
+            raise ModelError(
+                f"time step {dt:.4g} s is above the critical step {self.dt_crit:.4g} s "
+                f"(stiffest contact kn = {max(bonds.kn.max(initial=0), law.kn):.4g} N/m, "
+                f"lightest particle {discs.mass.min():.4g} kg); use dt <= {self.dt_crit:.4g}"
+            )
+        self.dt = float(dt)
+
+    # -------------------------------------------------------------- neighbours
+    def _sync_walls(self):
+        for k, w in enumerate(self.walls):
+            nrm = np.asarray(w.normal, float)
+            nrm = nrm / np.linalg.norm(nrm)
+            self._wall_arr[k, :2] = w.point
+            self._wall_arr[k, 2:4] = nrm
+            self._wall_arr[k, 4] = np.dot(w.velocity, [-nrm[1], nrm[0]])
+
+    def _rebuild(self):
+        d = self.discs
+        ci, cj, ft, ptr = K.neighbour_pairs(
+            d.positions, d.radius, self.skin, self._bptr, self._bpartner,
+            self._cptr_first, self._cj, self._cft,
+        )
+        self._ci, self._cj, self._cft, self._cptr_first = ci, cj, ft, ptr
+        self._cptr, self._cid, self._csgn = K.incidence(d.n, ci, cj)
+        nc = ci.shape[0]
+        self._cf = np.zeros((nc, 2))
+        self._cmi = np.zeros(nc)
+        self._cmj = np.zeros(nc)
+        self._x_build = d.u.copy()
+        self.rebuilds += 1
+
+    @property
+    def pairs(self) -> np.ndarray:
+        """Current unbonded neighbour pairs ``[c, 2]`` (within the skin; touching or not)."""
+        return np.column_stack([self._ci, self._cj])
+
+    # -------------------------------------------------------------- stepping
+    def critical_time_step(self) -> float:
+        """``2 / omega_max`` with omega_max^2 bounded by Gershgorin on ``M^-1 K``.
+
+        Bonds and unbonded neighbour pairs count as springs ``kn``, ``kt``; each wall adds
+        ``kn``.  The bound is exact for a uniform chain (``dt = sqrt(m / k)``).
+        """
+        d, b = self.discs, self.bonds
+        lam = K.critical_step_bound(
+            d.x0, d.u, d.radius, d.mass, d.inertia, b.i, b.j, b.kn, b.kt, b.state,
+            self._ci, self._cj, self.law.kn, self.law.kt, self.law.kn, len(self.walls),
+        )
+        return float(2.0 / np.sqrt(lam)) if lam > 0 else np.inf
+
+    def step(self, n: int = 1, load: float | Callable[[float], float] = 1.0,
+             check_every: int = 100) -> None:
+        """Advance ``n`` steps.
+
+        ``load`` scales the external forces: a number, or a function of time (e.g. a
+        ramp).  Every ``check_every`` steps and at the end the state is checked for NaN.
+        """
+        d, b, law = self.discs, self.bonds, self.law
+        alpha = self.damping.coefficient if self.damping.kind == "local" else 0.0
+        xi = self.damping.coefficient if self.damping.kind == "viscous" else 0.0
+        scale_of = load if callable(load) else (lambda _t, s=float(load): s)
+        half_skin = 0.5 * self.skin
+        for k in range(n):
+            K.bond_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, b.i, b.j, b.kn, b.kt,
+                          b.d0, b.ft, b.state, law.tensile_strength, law.shear_strength,
+                          law.friction, xi, xi, self.time, self.dt, self._bf, self._bmi,
+                          self._bmj, b.t_break, b.x_break)
+            if self._ci.shape[0]:
+                K.pair_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, self._ci, self._cj,
+                              law.kn, law.kt, self._cft, law.friction, xi, xi, self.dt,
+                              self._cf, self._cmi, self._cmj)
+            K.integrate(d.x0, d.u, d.v, d.theta, d.omega, d.radius, d.mass, d.inertia, d.fix,
+                        d.vpres, d.f_ext, d.m_ext, float(scale_of(self.time)), self._bptr,
+                        self._bid, self._bsgn, self._bf, self._bmi, self._bmj, self._cptr,
+                        self._cid, self._csgn, self._cf, self._cmi, self._cmj, self._wall_arr,
+                        self._wall_ft, law.kn, law.kt, law.friction, alpha, self.dt,
+                        self._x_build, self.fres, self.work, self._drift)
+            self.time += self.dt
+            self.steps += 1
+            if self.walls:
+                for w in range(len(self.walls)):
+                    vel = self.walls[w].velocity
+                    self._wall_arr[w, 0] += vel[0] * self.dt
+                    self._wall_arr[w, 1] += vel[1] * self.dt
+            drift = self._drift.max()
+            if not drift <= half_skin:  # also catches NaN at the step it appears
+                if not np.isfinite(drift):
+                    self._check_finite()
+                self._rebuild()
+            if (k + 1) % check_every == 0 or k == n - 1:
+                self._check_finite()
+
+    def _check_finite(self):
+        d = self.discs
+        bad = ~np.isfinite(d.u).all(axis=1) | ~np.isfinite(d.v).all(axis=1)
+        if np.any(bad):
+            p = int(np.flatnonzero(bad)[0])
+            raise SolverError(
+                f"DEM diverged at step {self.steps} (t = {self.time:.6g} s): particle {p} has "
+                "non-finite displacement or velocity; the state reached is kept"
+            )
+
+    # -------------------------------------------------------------- diagnostics
+    def strain_energy(self) -> float:
+        """Elastic energy stored in bond and contact springs, J."""
+        d, b = self.discs, self.bonds
+        return float(K.strain_energy(d.x0, d.u, d.v, d.omega, d.radius, b.i, b.j, b.kn, b.kt,
+                                     b.d0, b.ft, b.state, self._ci, self._cj, self.law.kn,
+                                     self.law.kt, self._cft, self.law.friction, self.dt))
+
+    def unbalanced_ratio(self) -> float:
+        """Mean unbalanced force over free particles / mean contact force magnitude."""
+        free = ~(self.discs.fix[:, :2].astype(bool).all(axis=1))
+        mean_res = float(self.fres[free].mean()) if np.any(free) else 0.0
+        mags = np.concatenate([np.linalg.norm(self._bf, axis=1),
+                               np.linalg.norm(self._cf, axis=1)])
+        mags = mags[mags > 0]
+        if mags.size == 0:
+            return 0.0 if mean_res == 0 else np.inf
+        return mean_res / float(mags.mean())
+
+    def diagnostics(self) -> dict:
+        """Energies, work of external forces, unbalanced-force ratio and bond counts."""
+        return {
+            "time": self.time, "step": self.steps,
+            "kinetic_energy": self.discs.kinetic_energy(),
+            "strain_energy": self.strain_energy(),
+            "external_work": float(self.work.sum()),
+            "unbalanced_ratio": self.unbalanced_ratio(),
+            "bonds": self.bonds.counts(),
+            "contacts": int(np.count_nonzero(np.any(self._cf != 0, axis=1))),
+        }
