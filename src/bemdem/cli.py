@@ -227,6 +227,37 @@ def show(
     typer.echo(text, nl=not text.endswith("\n"))
 
 
+@app.command()
+@_guarded
+def calibrate(
+    packing: Annotated[str, typer.Option(help="square, hexagonal or random.")] = "hexagonal",
+    E: Annotated[float, typer.Option("--E", help="Target Young's modulus, Pa.")] = 1.0e10,
+    nu: Annotated[float, typer.Option("--nu", help="Target Poisson's ratio.")] = 0.2,
+    plane: Annotated[str, typer.Option(help="strain or stress.")] = "strain",
+    thickness: Annotated[float, typer.Option(help="Disc thickness, m.")] = 1.0,
+    r_min: Annotated[float | None, typer.Option(help="Random packing: smallest radius, m.")] = None,
+    r_max: Annotated[float | None, typer.Option(help="Random packing: largest radius, m.")] = None,
+    seed: Annotated[int, typer.Option(help="Random packing: seed.")] = 0,
+) -> None:
+    """Bond stiffnesses kn, kt for a target E and nu (lattice formulas or a virtual test)."""
+    from bemdem.dem.calibrate import calibrate as run_calibration
+    from bemdem.errors import ModelError
+
+    if plane not in ("strain", "stress"):
+        raise ModelError(f"--plane must be strain or stress (got {plane!r})")
+    c = run_calibration(packing, E, nu, thickness, plane, r_min, r_max, seed)
+    table = Table(title=f"calibration of a {packing} packing ({c.method}, plane {plane})")
+    table.add_column("quantity")
+    table.add_column("value")
+    for key, val in (("kn (N/m)", f"{c.kn:.6g}"), ("kt (N/m)", f"{c.kt:.6g}"),
+                     ("kt / kn", f"{c.kt / c.kn:.6g}"),
+                     ("achieved E (Pa)", f"{c.achieved[0]:.6g}"),
+                     ("achieved nu", f"{c.achieved[1]:.6g}"),
+                     ("reachable nu", f"{c.nu_range[0]:.4g} .. {c.nu_range[1]:.4g}")):
+        table.add_row(Text(key), Text(val))
+    out.print(table)
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="bemdem")

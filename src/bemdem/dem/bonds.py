@@ -81,6 +81,36 @@ class Bonds:
         return cls(i, j, kn_a, kt_a, d0, np.zeros(b), np.zeros(b, dtype=np.int8),
                    np.full(b, np.nan), np.full((b, 2), np.nan))
 
+    @classmethod
+    def from_packing(cls, positions, radii, kn, kt, tolerance: float) -> Bonds:
+        """Bond every pair whose gap ``d - r_i - r_j`` is at most ``tolerance``.
+
+        Raises
+        ------
+        ModelError
+            If a pair overlaps by more than ``tolerance`` (the worst pair is named): such a
+            packing would start with a bond pre-load the model does not intend.
+        """
+        from bemdem.dem.packing import contact_pairs
+
+        if not tolerance >= 0:
+            raise ModelError(f"bonding tolerance must be >= 0 (got {tolerance})")
+        pos = np.asarray(positions, float)
+        r = np.asarray(radii, float)
+        pairs = contact_pairs(pos, r, tolerance)
+        if len(pairs):
+            gap = np.linalg.norm(pos[pairs[:, 1]] - pos[pairs[:, 0]], axis=1) - r[
+                pairs[:, 0]] - r[pairs[:, 1]]
+            w = int(np.argmin(gap))
+            if gap[w] < -tolerance:
+                a, b = pairs[w]
+                raise ModelError(
+                    f"particles {a} at {pos[a].tolist()} and {b} at {pos[b].tolist()} overlap "
+                    f"by {-gap[w]:.3g} m, more than the bonding tolerance {tolerance:.3g} m "
+                    f"({int(np.count_nonzero(gap < -tolerance))} pair(s) overlap so)"
+                )
+        return cls.between(pos, pairs, kn, kt)
+
     @property
     def n(self) -> int:
         return self.i.shape[0]

@@ -42,6 +42,7 @@ __all__ = [
     "nu_range",
     "network_lame",
     "random_calibration",
+    "calibrate",
 ]
 
 SQ3 = np.sqrt(3.0)
@@ -267,3 +268,24 @@ def random_calibration(positions, radii, pairs, E: float, nu: float,
     achieved = _from_lame(lam1 * kn, mu1 * kn, plane)
     return Calibration(kn, kappa * kn, kind, "virtual test", E, nu, plane, thickness,
                        (nu_lo, nu_hi), achieved)
+
+
+def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str = "strain",
+              r_min: float | None = None, r_max: float | None = None, seed: int = 0,
+              bond_gap: float = 0.05, sample_diameters: float = 40.0) -> Calibration:
+    """``kn``, ``kt`` for a packing kind: the lattice formulas, or for ``random`` a virtual
+    test on a square sample of ``sample_diameters`` mean diameters packed with radii in
+    [``r_min``, ``r_max``] (seeded), bonded where the gap is below ``bond_gap * r_min``.
+    What ``kn: auto`` in a model file and ``bemdem calibrate`` use."""
+    if kind in ("square", "hexagonal"):
+        return lattice_calibration(kind, E, nu, thickness, plane)
+    if kind != "random":
+        raise ModelError(f"unknown packing kind {kind!r} (square, hexagonal or random)")
+    from bemdem.dem.packing import Region2D, contact_pairs, random_packing
+
+    if r_min is None or r_max is None:
+        raise ModelError("a random packing needs r_min and r_max to calibrate")
+    side = sample_diameters * (r_min + r_max)
+    pk = random_packing(Region2D.rectangle(0.0, 0.0, side, side), r_min, r_max, seed=seed)
+    pairs = contact_pairs(pk.positions, pk.radii, bond_gap * r_min)
+    return random_calibration(pk.positions, pk.radii, pairs, E, nu, thickness, plane)
