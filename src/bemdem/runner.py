@@ -116,11 +116,17 @@ def _finish(summary, t_start, out_dir, write_json):
 def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
     from bemdem.bem.interior import evaluate
     from bemdem.errors import SolverError
-    from bemdem.model.build import build_regions, locate_probes, require_supported
+    from bemdem.model.build import build_dems, build_regions, locate_probes, require_supported
 
-    with prog.stage("build", "building meshes"):
+    with prog.stage("build", "building meshes and packings"):
         regions = build_regions(model)
-        probes = locate_probes(model, regions)
+        dems = build_dems(model)
+        if dems and any(abs(v) > 0 for v in model.insitu_stress.model_dump().values()):
+            raise ModelError(
+                "insitu_stress: installing an in-situ stress in a DEM subdomain is not "
+                "available yet; set it to zero for models with `type: dem`"
+            )
+        probes = locate_probes(model, regions, dems)
     for name, reg in regions.items():
         m = reg.mesh
         summary["subdomains"][name] = {
@@ -140,6 +146,29 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
     files = summary["files"]
     from bemdem.output import write_boundary_vtk, write_probes_csv
 
+    dem_results = {}
+    if dems:
+        from bemdem import dem_run
+
+        for name, setup in dems.items():
+            summary["subdomains"][name] = {"type": "dem", "particles": setup.sim.discs.n,
+                                           "bonds": setup.sim.bonds.n}
+            with prog.stage("dem", f"running DEM '{name}' ({setup.sim.discs.n} discs, "
+                            f"dt = {setup.sim.dt:.3g} s)"):
+                try:
+                    hist, snap = dem_run.run_dem(setup, out_dir, model.output.vtk)
+                except BemdemError:
+                    files += dem_run.write_dem_outputs(setup, dem_run.History(), out_dir,
+                                                       model.output.vtk, False)
+                    summary["subdomains"][name] = dem_run.dem_summary(setup, dem_run.History())
+                    raise
+            files += snap
+            summary["subdomains"][name] = dem_run.dem_summary(setup, hist)
+            with prog.stage("output", f"writing DEM outputs of '{name}'"):
+                files += dem_run.write_dem_outputs(setup, hist, out_dir, model.output.vtk,
+                                                   model.output.figures)
+            dem_results[name] = setup
+
     if probes:
         with prog.stage("probes", f"evaluating {len(probes)} probe points"):
             names = []
@@ -153,6 +182,12 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
                 sel = owners == name
                 if np.any(sel):
                     u[sel], s[sel], _ = evaluate(reg, solutions[name], pts[sel])
+            for name, setup in dem_results.items():
+                sel = owners == name
+                if np.any(sel):
+                    u[sel], s[sel], rad = dem_run.dem_probes(setup, pts[sel],
+                                                             model.output.measure_radius)
+                    summary["subdomains"][name]["probe_measure_radius"] = rad
             files.append(write_probes_csv(out_dir / "probes.csv", names, pts, u, s).name)
     curves = None
     if model.reference is not None:
@@ -186,8 +221,9 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
         from bemdem.output import figures
 
         with prog.stage("figures", "drawing figures"):
-            files.append(figures.plot_model(out_dir / "model.png", model.name, regions,
-                                            probes).name)
+            if regions:
+                files.append(figures.plot_model(out_dir / "model.png", model.name, regions,
+                                                probes).name)
             for name, (gp, tri, gu, gs) in fields.items():
                 files.append(figures.plot_field(out_dir / f"{name}_field.png", name,
                                                 regions[name], solutions[name], gp, tri, gu,

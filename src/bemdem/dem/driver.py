@@ -41,33 +41,49 @@ def _guard_runaway(sim: Simulation, diag: dict, e0: float) -> None:
 
 
 def ramp_and_hold(sim: Simulation, ramp: float, total: float, interval: int = 200,
-                  progress: Callable[[dict], None] | None = None) -> History:
+                  progress: Callable[[dict], None] | None = None,
+                  prescribed: tuple[np.ndarray, np.ndarray] | None = None) -> History:
     """Scale the external forces linearly from 0 to 1 over ``ramp`` s, hold to ``total`` s.
 
-    Times count from the current time of ``sim``.  Returns the diagnostics recorded every
-    ``interval`` steps; ``progress`` is called with each record.
+    Times count from the current time of ``sim``.  ``prescribed = (mask [n, 2] bool,
+    target [n, 2])`` moves those degrees of freedom from where they are by ``target`` at
+    a constant velocity over the ramp, then holds them.  Returns the diagnostics recorded
+    every ``interval`` steps; ``progress`` is called with each record.
     """
     if not (ramp >= 0 and total > 0 and total >= ramp):
         raise ModelError(f"need 0 <= ramp <= total, total > 0 (got ramp={ramp}, total={total})")
     t0 = sim.time
     hist = History()
     e0 = sim.discs.kinetic_energy() + sim.strain_energy()
+    n_ramp = int(np.ceil(ramp / sim.dt - 1e-9))
+    n_total = max(int(np.ceil(total / sim.dt - 1e-9)), n_ramp)
+    d = sim.discs
+    if prescribed is not None:
+        mask, target = prescribed
+        d.fix[:, :2] |= mask.astype(np.int8)
+        if n_ramp == 0:
+            d.u[mask] += target[mask]
+            d.vpres[:, :2][mask] = 0.0
+        else:
+            d.vpres[:, :2][mask] = (target / (n_ramp * sim.dt))[mask]
 
     def scale(t: float) -> float:
-        return 1.0 if ramp == 0 else min(max((t - t0) / ramp, 0.0), 1.0)
+        return 1.0 if n_ramp == 0 else min(max((t - t0) / (n_ramp * sim.dt), 0.0), 1.0)
 
-    n_total = int(np.ceil(total / sim.dt - 1e-9))
     done = 0
     while done < n_total:
-        k = min(interval, n_total - done)
+        end = n_ramp if done < n_ramp else n_total
+        k = min(interval, end - done)
         sim.step(k, load=scale)
         done += k
-        d = sim.diagnostics()
-        d["load_scale"] = scale(sim.time)
-        hist.rows.append(d)
-        _guard_runaway(sim, d, e0)
+        if done == n_ramp and prescribed is not None:
+            d.vpres[:, :2][prescribed[0]] = 0.0
+        diag = sim.diagnostics()
+        diag["load_scale"] = scale(sim.time)
+        hist.rows.append(diag)
+        _guard_runaway(sim, diag, e0)
         if progress:
-            progress(d)
+            progress(diag)
     return hist
 
 

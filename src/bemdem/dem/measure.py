@@ -39,15 +39,27 @@ def mean_stress(sim: Simulation, inside, area: float) -> np.ndarray:
     return 0.5 * (s + s.T)
 
 
-def mean_stress_circle(sim: Simulation, center, radius: float) -> np.ndarray:
-    """Love-Weber mean stress over a measurement circle (contacts whose point lies in it).
+def mean_stress_circle(sim: Simulation, center, radius: float,
+                       area_per_particle: float | None = None) -> np.ndarray:
+    """Love-Weber mean stress of the discs whose centres lie in a measurement circle.
 
-    The area is the circle's, so the figure is unbiased only where the circle is filled;
-    use it away from free boundaries, over several particle diameters.
+    Each contact counts half for each of its discs inside:
+    ``sigma = (1 / (n_in a t)) sum_c w_c f^c (x_j - x_i)`` with ``a`` the area each disc
+    represents (region area / number of discs), so that numerator and denominator count
+    the same discs and a uniform state is measured without the bias of a cut through the
+    contacts.  Without ``area_per_particle`` the circle's area is used instead.
     """
     c = np.asarray(center, float)
-    return mean_stress(sim, lambda p: np.linalg.norm(p - c, axis=1) < radius,
-                       np.pi * radius**2)
+    x = sim.discs.positions
+    inside = np.linalg.norm(x - c, axis=1) < radius
+    i, j, f = contact_forces(sim)
+    w = 0.5 * (inside[i].astype(float) + inside[j].astype(float))
+    n_in = int(np.count_nonzero(inside))
+    if n_in == 0:
+        return np.full((2, 2), np.nan)
+    area = n_in * area_per_particle if area_per_particle is not None else np.pi * radius**2
+    s = np.einsum("c,ci,cj->ij", w, f, x[j] - x[i]) / (area * sim.discs.thickness)
+    return 0.5 * (s + s.T)
 
 
 def mean_displacement(sim: Simulation, center, radius: float) -> np.ndarray:

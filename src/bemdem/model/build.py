@@ -16,7 +16,8 @@ from bemdem.errors import GeometryError, ModelError
 from bemdem.model.schema import BemSubdomain, CircleCurve, Model
 
 __all__ = [
-    "build_bem_region", "build_regions", "check_model", "locate_probes", "require_supported",
+    "build_bem_region", "build_regions", "build_dems", "check_model", "locate_probes",
+    "require_supported",
 ]
 
 
@@ -75,21 +76,26 @@ def build_bem_region(model: Model, name: str) -> BemRegion:
 
 
 def build_regions(model: Model) -> dict[str, BemRegion]:
-    """Every subdomain's solver object, by name."""
+    """Every BEM subdomain's solver object, by name."""
     if model.interfaces:
         raise ModelError(
             "interfaces: coupling between subdomains is not available in this version of "
             "bemdem (BEM regions are solved alone); remove `interfaces`"
         )
-    regions = {}
-    for name, sub in model.subdomains.items():
-        if sub.type != "bem":  # pragma: no cover - only bem exists yet
-            raise ModelError(f"subdomains.{name}.type: {sub.type!r} is not available yet")
-        regions[name] = build_bem_region(model, name)
-    return regions
+    return {name: build_bem_region(model, name)
+            for name, sub in model.subdomains.items() if sub.type == "bem"}
 
 
-def locate_probes(model: Model, regions: dict[str, BemRegion]) -> list[tuple[str, np.ndarray]]:
+def build_dems(model: Model) -> dict:
+    """Every DEM subdomain, packed, bonded and calibrated, by name."""
+    from bemdem.model.build_dem import build_dem
+
+    return {name: build_dem(model, name)
+            for name, sub in model.subdomains.items() if sub.type == "dem"}
+
+
+def locate_probes(model: Model, regions: dict[str, BemRegion],
+                  dems: dict | None = None) -> list[tuple[str, np.ndarray]]:
     """For every probe point, the region that contains it.
 
     A point on the shared boundary of two regions belongs to the first; a point inside one
@@ -109,6 +115,11 @@ def locate_probes(model: Model, regions: dict[str, BemRegion]) -> list[tuple[str
     for k, probe in enumerate(model.output.probes):
         pts = np.asarray(probe.points, float)
         codes = {rname: classify_points(reg, pts) for rname, reg in regions.items()}
+        if dems:
+            from bemdem.model.build_dem import dem_contains
+
+            for dname, setup in dems.items():
+                codes[dname] = np.where(dem_contains(setup, pts), INSIDE, OUTSIDE)
         for j, p in enumerate(pts):
             holders = [rn for rn, c in codes.items() if c[j] != OUTSIDE]
             inside = [rn for rn in holders if codes[rn][j] == INSIDE]
@@ -140,6 +151,7 @@ def require_supported(regions: dict[str, BemRegion]) -> None:
 def check_model(model: Model) -> list[str]:
     """Validate what the schema cannot: geometry, probes, supports.  Returns notes."""
     regions = build_regions(model)
+    dems = build_dems(model)
     notes = []
     for name, reg in regions.items():
         m = reg.mesh
@@ -148,6 +160,12 @@ def check_model(model: Model) -> list[str]:
             f"{m.n_tnodes} traction nodes ({'infinite' if reg.infinite else 'finite'} region)"
         )
         notes += [f"subdomain '{name}': {n}" for n in m.notes]
+    for name, setup in dems.items():
+        notes.append(
+            f"subdomain '{name}': {setup.sim.discs.n} discs, {setup.sim.bonds.n} bonds, "
+            f"dt = {setup.sim.dt:.3g} s (critical {setup.sim.dt_crit:.3g} s), "
+            f"kn = {setup.sim.law.kn:.4g} N/m, kt = {setup.sim.law.kt:.4g} N/m"
+        )
     require_supported(regions)
-    locate_probes(model, regions)
+    locate_probes(model, regions, dems)
     return notes

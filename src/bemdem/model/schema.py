@@ -411,8 +411,179 @@ class BemSubdomain(_Strict):
         return {n for curve in self.boundary for n in curve.edge_names()}
 
 
-#: A subdomain, discriminated by ``type`` (only ``bem`` for now).
-Subdomain = Annotated[Union[BemSubdomain], Field(discriminator="type")]  # noqa: UP007
+# --------------------------------------------------------------------------- DEM subdomain
+
+
+class AnnulusSpec(_Strict):
+    """An annulus (a disc when ``inner`` is 0)."""
+
+    center: Point = Field(default=(0.0, 0.0), description="Centre [x, y] in m.")
+    inner: Number = Field(ge=0, description="Inner radius in m (>= 0).")
+    outer: Number = Field(gt=0, description="Outer radius in m (> inner).")
+
+    @model_validator(mode="after")
+    def _check(self) -> AnnulusSpec:
+        if not self.outer > self.inner:
+            _raise_problems("AnnulusSpec", [_problem(("outer",), "must exceed `inner`",
+                                                     self.outer)])
+        return self
+
+
+class DemRegionSpec(_Strict):
+    """The region filled with discs: a polygon (optionally with polygonal holes) or an
+    annulus; its edges are named for the conditions (polygon: one name per edge, or one
+    for all; annulus: [inner, outer])."""
+
+    polygon: list[Point] | None = Field(default=None, min_length=3, description="Vertices.")
+    holes: list[list[Point]] = Field(default_factory=list, description="Polygonal holes.")
+    annulus: AnnulusSpec | None = Field(default=None, description="Annulus instead.")
+    names: list[str] | None = Field(default=None, description="Edge names.")
+    name: str | None = Field(default=None, description="One name for every edge.")
+
+    @model_validator(mode="after")
+    def _check(self) -> DemRegionSpec:
+        problems: list[InitErrorDetails] = []
+        if (self.polygon is None) == (self.annulus is None):
+            problems.append(_problem((), "give exactly one of `polygon` and `annulus`", None))
+        elif self.names is not None:
+            want = len(self.polygon) if self.polygon is not None else 2
+            if len(self.names) != want:
+                problems.append(_problem(("names",), f"needs {want} names", self.names))
+        _raise_problems("DemRegionSpec", problems)
+        return self
+
+    def edge_names(self) -> list[str]:
+        """Names per polygon edge (holes' edges are named ``hole``), or [inner, outer]."""
+        n = len(self.polygon) if self.polygon is not None else 2
+        if self.names is not None:
+            names = list(self.names)
+        else:
+            names = [self.name or "boundary"] * n
+        if self.polygon is not None and self.holes:
+            names.append("hole")
+        return names
+
+
+class PackingSpec(_Strict):
+    """How the region is filled: a lattice of equal discs or a dense random packing."""
+
+    kind: Literal["square", "hexagonal", "random"] = Field(
+        default="hexagonal", description="Packing kind."
+    )
+    radius: Number | None = Field(default=None, gt=0, description="Disc radius (lattices), m.")
+    r_min: Number | None = Field(default=None, gt=0, description="Random: smallest radius, m.")
+    r_max: Number | None = Field(default=None, gt=0, description="Random: largest radius, m.")
+    seed: int = Field(default=0, description="Random: seed (same seed, same packing).")
+
+    @model_validator(mode="after")
+    def _check(self) -> PackingSpec:
+        problems: list[InitErrorDetails] = []
+        if self.kind == "random":
+            if self.r_min is None or self.r_max is None:
+                problems.append(_problem((), "a random packing needs `r_min` and `r_max`", None))
+            elif self.r_min > self.r_max:
+                problems.append(_problem(("r_min",), "must not exceed `r_max`", self.r_min))
+        elif self.radius is None:
+            problems.append(_problem(("radius",), f"a {self.kind} lattice needs `radius`", None))
+        _raise_problems("PackingSpec", problems)
+        return self
+
+
+class BondSpec(_Strict):
+    """Bond springs and strengths (Onate & Rojek 2004).  ``auto`` stiffnesses are
+    calibrated to the material's E and nu; strengths are stresses over the bond's
+    cross-section ``2 r t`` (r the mean radius of the pair); null never breaks."""
+
+    kn: Number | Literal["auto"] = Field(default="auto", description="Normal stiffness, N/m.")
+    kt: Number | Literal["auto"] = Field(default="auto", description="Tangential, N/m.")
+    tensile_strength: Number | None = Field(default=None, gt=0, description="Pa, or null.")
+    shear_strength: Number | None = Field(default=None, gt=0, description="Pa, or null.")
+    friction: Number = Field(default=0.5, ge=0, description="Coulomb coefficient.")
+    tolerance: Number | None = Field(
+        default=None, ge=0,
+        description="Bond pairs with a gap up to this, m (default 5% of the smallest radius).",
+    )
+
+    @field_validator("kn", "kt")
+    @classmethod
+    def _positive(cls, value: Any) -> Any:
+        if value != "auto" and not value > 0:
+            raise ValueError("must be positive or `auto`")
+        return value
+
+
+class DampingSpec(_Strict):
+    """local: Cundall's non-viscous damping (coefficient alpha in [0, 1)); viscous: contact
+    dashpots (critical-damping ratio); none."""
+
+    kind: Literal["local", "viscous", "none"] = Field(default="local", description="Kind.")
+    coefficient: Number = Field(default=0.7, ge=0, description="alpha, or damping ratio.")
+
+
+class QuasiStaticSpec(_Strict):
+    """Loads ramped linearly to ``ramp`` s and held to ``total`` s (the paper's protocol),
+    or, with ``tolerance``, run until the unbalanced-force ratio falls below it."""
+
+    ramp: Number | None = Field(default=0.01, ge=0, description="Ramp time, s.")
+    total: Number | None = Field(default=0.02, gt=0, description="Total time, s.")
+    tolerance: Number | None = Field(default=None, gt=0, description="Equilibrium ratio.")
+    max_steps: int = Field(default=2_000_000, gt=0, description="Step limit (tolerance).")
+
+    @model_validator(mode="after")
+    def _check(self) -> QuasiStaticSpec:
+        if self.tolerance is None and (self.ramp is None or self.total is None
+                                       or self.ramp > self.total):
+            _raise_problems("QuasiStaticSpec", [_problem(
+                ("ramp",), "give 0 <= ramp <= total, or a `tolerance`", self.ramp)])
+        return self
+
+
+class TimeStepSpec(_Strict):
+    """Explicit time step: ``dt`` (refused above the critical step) or a ``safety``
+    fraction of the critical step."""
+
+    dt: Number | None = Field(default=None, gt=0, description="Time step, s.")
+    safety: Number = Field(default=0.8, gt=0, le=1, description="Fraction of dt_crit.")
+
+
+class DemSubdomain(_Strict):
+    """A region of bonded discs, solved alone by explicit dynamics to quasi-static
+    equilibrium (paper section 3)."""
+
+    type: Literal["dem"] = Field(description="Subdomain type.")
+    material: str = Field(description="Key of `materials` (E, nu targets; density).")
+    region: DemRegionSpec = Field(description="The region the discs fill.")
+    packing: PackingSpec = Field(default_factory=PackingSpec, description="Packing.")
+    bonds: BondSpec = Field(default_factory=BondSpec, description="Bonds.")
+    damping: DampingSpec = Field(default_factory=DampingSpec, description="Damping.")
+    quasi_static: QuasiStaticSpec = Field(
+        default_factory=QuasiStaticSpec, description="Load protocol."
+    )
+    time_step: TimeStepSpec = Field(default_factory=TimeStepSpec, description="Time step.")
+    conditions: list[Condition] = Field(
+        default_factory=list,
+        description="Per edge name: displacement (discs within a radius of the edge), "
+        "traction or pressure (forces on those discs, by tributary length).",
+    )
+    snapshots: int = Field(default=1, ge=1, description="VTK snapshots over the run.")
+
+    @model_validator(mode="after")
+    def _check(self) -> DemSubdomain:
+        names = set(self.edge_names())
+        problems = [
+            _problem(("conditions", k, "on"),
+                     f"no edge named {c.on!r}; edge names: {_join(sorted(names))}", c.on)
+            for k, c in enumerate(self.conditions) if c.on not in names
+        ]
+        _raise_problems("DemSubdomain", problems)
+        return self
+
+    def edge_names(self) -> set[str]:
+        return set(self.region.edge_names())
+
+
+#: A subdomain, discriminated by ``type``.
+Subdomain = Annotated[Union[BemSubdomain, DemSubdomain], Field(discriminator="type")]  # noqa: UP007
 
 
 class Interface(_Strict):
@@ -449,6 +620,10 @@ class Output(_Strict):
     )
     field_points: int = Field(
         default=2500, ge=100, le=1_000_000, description="About how many grid points per region."
+    )
+    measure_radius: Number | None = Field(
+        default=None, gt=0,
+        description="DEM probes: radius of the measurement circle, m (default 3 diameters).",
     )
 
     @model_validator(mode="after")

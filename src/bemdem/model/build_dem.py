@@ -1,0 +1,233 @@
+"""Builder of a ``type: dem`` subdomain: packing, bonds, calibration, conditions.
+
+Conditions act on the discs next to a named edge: those whose gap to the edge is within
+``r_max`` of the smallest gap (the outer layer of a lattice, both rows of a zigzag edge).
+A displacement moves them (per component); a traction or pressure becomes forces shared
+among them by their tributary length along the edge, ``F_i = t l_i thickness``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bemdem.dem.bonds import Bonds, ContactLaw
+from bemdem.dem.calibrate import Calibration, calibrate
+from bemdem.dem.packing import (
+    Packing,
+    Region2D,
+    hexagonal_lattice,
+    mean_coordination,
+    random_packing,
+    square_lattice,
+)
+from bemdem.dem.simulation import Damping, Simulation
+from bemdem.dem.state import Discs
+from bemdem.errors import ModelError
+from bemdem.model.schema import DemSubdomain, Model
+
+__all__ = ["DemSetup", "build_dem", "dem_contains"]
+
+
+@dataclass
+class DemSetup:
+    """A DEM subdomain ready to run.
+
+    Attributes
+    ----------
+    name, spec : the subdomain's name and schema
+    region : the packed region
+    packing : discs before bonding; sim : the simulation
+    calibration : how kn, kt were found (None when both were given)
+    prescribed : (mask [n, 2], target [n, 2]) displacement conditions
+    edges : edge name -> particle ids next to it
+    coordination : mean number of bonds per disc
+    area_per_particle : area one disc stands for (lattice cell; region area / n if random)
+    """
+
+    name: str
+    spec: DemSubdomain
+    region: Region2D
+    packing: Packing
+    sim: Simulation
+    calibration: Calibration | None
+    prescribed: tuple[np.ndarray, np.ndarray]
+    edges: dict[str, np.ndarray] = field(default_factory=dict)
+    coordination: float = 0.0
+    area_per_particle: float = 0.0
+
+
+def _region(spec: DemSubdomain, label: str) -> tuple[Region2D, list[tuple]]:
+    """Region and its named edges: ("segment", a, b, outward normal, name) or
+    ("circle", center, radius, +1 outward / -1 inward normal, name)."""
+    r = spec.region
+    names = r.edge_names()
+    try:
+        if r.annulus is not None:
+            a = r.annulus
+            reg = Region2D.annulus(tuple(a.center), float(a.inner), float(a.outer))
+            c = np.asarray(a.center, float)
+            edges = [("circle", c, float(a.outer), 1.0, names[1])]
+            if a.inner > 0:
+                edges.append(("circle", c, float(a.inner), -1.0, names[0]))
+            return reg, edges
+        outer = np.asarray(r.polygon, float)
+        holes = tuple(np.asarray(h, float) for h in r.holes)
+        reg = Region2D(outer, holes)
+    except ModelError as exc:
+        raise ModelError(f"{label}.region: {exc}") from None
+    edges = []
+    for ring, ring_names, is_hole in [(outer, names[: len(outer)], False)] + [
+        (h, ["hole"] * len(h), True) for h in holes
+    ]:
+        area = 0.5 * np.sum(ring[:, 0] * np.roll(ring[:, 1], -1) - np.roll(ring[:, 0], -1)
+                            * ring[:, 1])
+        sign = 1.0 if (area > 0) != is_hole else -1.0  # right normal outward when CCW
+        for k in range(len(ring)):
+            a, b = ring[k], ring[(k + 1) % len(ring)]
+            t = (b - a) / np.linalg.norm(b - a)
+            edges.append(("segment", a, b, sign * np.array([t[1], -t[0]]), ring_names[k]))
+    return reg, edges
+
+
+def _layer(gap: np.ndarray, rmax: float) -> np.ndarray:
+    """The discs of the layer next to an edge: gap to it within ``rmax`` of the smallest
+    (a lattice need not fill a region up to every edge); none if no disc is within two
+    diameters."""
+    g0 = float(gap.min())
+    if g0 > 4 * rmax:
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(gap <= g0 + rmax * (1 + 1e-9))
+
+
+def _edge_particles(edge, pos, radii, rmax):
+    """Ids of the discs next to the edge, their tributary lengths and outward normals."""
+    if edge[0] == "segment":
+        _, a, b, nrm, _ = edge
+        v = b - a
+        L = float(np.linalg.norm(v))
+        s = np.clip((pos - a) @ v / (L * L), 0.0, 1.0)
+        dist = np.linalg.norm(pos - (a + s[:, None] * v), axis=1)
+        ids = _layer(dist - radii, rmax)
+        proj = s[ids] * L
+        normals = np.repeat(nrm[None, :], ids.size, axis=0)
+        closed = False
+    else:
+        _, c, R, sgn, _ = edge
+        d = pos - c
+        rr = np.linalg.norm(d, axis=1)
+        ids = _layer(np.abs(rr - R) - radii, rmax)
+        ang = np.mod(np.arctan2(d[ids, 1], d[ids, 0]), 2 * np.pi)
+        proj = ang * R
+        L = 2 * np.pi * R
+        normals = sgn * d[ids] / rr[ids, None]
+        closed = True
+    if ids.size == 0:
+        return ids, np.zeros(0), np.zeros((0, 2))
+    order = np.argsort(proj)
+    ids, proj, normals = ids[order], proj[order], normals[order]
+    mid = 0.5 * (proj[1:] + proj[:-1])
+    if closed:
+        wrap = 0.5 * (proj[0] + L - proj[-1])
+        lo = np.concatenate([[proj[0] - wrap], mid])
+        hi = np.concatenate([mid, [proj[-1] + wrap]])
+    else:
+        lo = np.concatenate([[0.0], mid])
+        hi = np.concatenate([mid, [L]])
+    return ids, hi - lo, normals
+
+
+def build_dem(model: Model, name: str) -> DemSetup:
+    """Pack, bond and calibrate subdomain ``name`` and apply its conditions."""
+    spec: DemSubdomain = model.subdomains[name]
+    label = f"subdomains.{name}"
+    mat = model.materials[spec.material]
+    if mat.density is None:
+        raise ModelError(f"materials.{spec.material}.density: a DEM subdomain needs a density")
+    region, edges = _region(spec, label)
+    pk_spec = spec.packing
+    try:
+        if pk_spec.kind == "square":
+            pk = square_lattice(region, float(pk_spec.radius))
+        elif pk_spec.kind == "hexagonal":
+            pk = hexagonal_lattice(region, float(pk_spec.radius))
+        else:
+            pk = random_packing(region, float(pk_spec.r_min), float(pk_spec.r_max),
+                                seed=pk_spec.seed)
+    except ModelError as exc:
+        raise ModelError(f"{label}.packing: {exc}") from None
+    t = float(model.thickness)
+    bs = spec.bonds
+    cal = None
+    kn, kt = bs.kn, bs.kt
+    if kn == "auto" or kt == "auto":
+        try:
+            cal = calibrate(pk_spec.kind, float(mat.E), float(mat.nu), t, model.plane,
+                            pk_spec.r_min, pk_spec.r_max, pk_spec.seed)
+        except ModelError as exc:
+            raise ModelError(f"{label}.bonds.kn: auto: {exc}") from None
+        kn = cal.kn if kn == "auto" else float(kn)
+        kt = cal.kt if kt == "auto" else float(kt)
+    r = pk.radii
+    rmin, rmax = float(r.min()), float(r.max())
+    tol = float(bs.tolerance) if bs.tolerance is not None else 0.05 * rmin
+    bonds = Bonds.from_packing(pk.positions, r, kn, kt, tol)
+    area = 2 * np.mean(r) * t  # bond cross-section 2 r t
+    law = ContactLaw(
+        kn=kn, kt=kt,
+        tensile_strength=np.inf if bs.tensile_strength is None else bs.tensile_strength * area,
+        shear_strength=np.inf if bs.shear_strength is None else bs.shear_strength * area,
+        friction=float(bs.friction),
+    )
+    discs = Discs.from_packing(pk.positions, r, float(mat.density), t)
+    n = discs.n
+    mask = np.zeros((n, 2), bool)
+    target = np.zeros((n, 2))
+    by_edge: dict[str, list] = {}
+    for e in edges:
+        by_edge.setdefault(e[-1], []).append(e)
+    edge_ids = {}
+    for nm, es in by_edge.items():
+        parts = [_edge_particles(e, pk.positions, r, rmax) for e in es]
+        edge_ids[nm] = np.unique(np.concatenate([p[0] for p in parts]))
+    for c in spec.conditions:
+        if c.displacement is None:
+            continue
+        ids = edge_ids[c.on]
+        if ids.size == 0:
+            raise ModelError(f"{label}: no disc lies next to edge '{c.on}'")
+        for comp in range(2):
+            if c.displacement[comp] is not None:
+                mask[ids, comp] = True
+                target[ids, comp] = float(c.displacement[comp])
+    for c in spec.conditions:
+        if c.displacement is not None and c.traction is None and c.pressure is None:
+            continue
+        for e in by_edge[c.on]:
+            ids, trib, nrm = _edge_particles(e, pk.positions, r, rmax)
+            if c.traction is not None:
+                f = np.outer(trib * t, np.asarray(c.traction, float))
+            else:
+                f = -float(c.pressure) * (trib * t)[:, None] * nrm
+            np.add.at(discs.f_ext, ids, f)
+    discs.f_ext[mask] = 0.0
+    dt = spec.time_step.dt
+    damping = Damping(spec.damping.kind, float(spec.damping.coefficient))
+    sim = Simulation(discs, bonds, law, damping, dt=dt, safety=float(spec.time_step.safety),
+                     skin=0.1 * float(np.mean(r)))
+    coord = mean_coordination(n, np.column_stack([bonds.i, bonds.j]))
+    if pk_spec.kind == "hexagonal":
+        cell = 2 * np.sqrt(3) * float(pk_spec.radius) ** 2
+    elif pk_spec.kind == "square":
+        cell = 4 * float(pk_spec.radius) ** 2
+    else:
+        cell = region.area() / n
+    return DemSetup(name, spec, region, pk, sim, cal, (mask, target), edge_ids, coord, cell)
+
+
+def dem_contains(setup: DemSetup, points: np.ndarray) -> np.ndarray:
+    """Points in the DEM region (closed), as booleans."""
+    pts = np.atleast_2d(np.asarray(points, float))
+    return setup.region.contains(pts, margin=-1e-9 * max(np.ptp(setup.packing.positions), 1.0))
+
