@@ -99,3 +99,18 @@ def test_nu_beyond_the_lattice_is_refused_with_its_range(tmp_path):
     r, _ = run(tmp_path, nu=0.3)
     assert r.exit_code == 2
     assert "nu < 0.25" in r.output and "bonds.kn" in r.output
+
+
+def test_builtin_dem_block_example(tmp_path):
+    """The paper's lower half-plate as discs: the ramped pressure arrives in the bulk."""
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["run", "dem_block", "--out", str(out), "--quiet",
+                                 "--set", "output.figures=false"])
+    assert r.exit_code == 0, r.output
+    p = probes(out)
+    # 20 and 19 discs of diameter 0.025 m in alternate rows carry the 0.5 m wide load
+    expected = -5e7 * 0.5 / (19.5 * 0.025)
+    assert p[1:3, 5] == pytest.approx([expected, expected], rel=0.02)
+    # nu = 0: axial strain p / E between the two middle probes
+    strain = (p[2, 3] - p[1, 3]) / 0.1
+    assert strain == pytest.approx(expected / 1e11, rel=0.03)

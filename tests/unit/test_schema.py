@@ -263,8 +263,8 @@ def test_displacement_with_traction_on_same_edge_allowed():
         (lambda d: d.update(subdomains={}), "subdomains: needs at least 1 item"),
         (lambda d: d["subdomains"]["s"].pop("type"), "subdomains.s: required key 'type' missing"),
         (
-            lambda d: d["subdomains"]["s"].update(type="dem"),
-            "subdomains.s: unknown type 'dem'",
+            lambda d: d["subdomains"]["s"].update(type="fem"),
+            "subdomains.s: unknown type 'fem'",
         ),
         (
             lambda d: d["subdomains"]["s"].update(foo=1),

@@ -63,9 +63,20 @@ def mean_stress_circle(sim: Simulation, center, radius: float,
 
 
 def mean_displacement(sim: Simulation, center, radius: float) -> np.ndarray:
-    """Mean displacement [2] of the discs whose centres lie within ``radius`` of ``center``."""
+    """Displacement [2] at ``center`` from the discs whose centres lie within ``radius``.
+
+    A linear field ``u(x) = a + B (x - center)`` is fitted to their displacements by least
+    squares and ``a`` returned, so that a linear field is recovered exactly whatever the
+    discs' arrangement in the circle (a plain mean would take the value at the discs'
+    centroid).  With fewer than three discs, or collinear ones, the mean is returned.
+    """
+    c = np.asarray(center, float)
     x = sim.discs.positions
-    sel = np.linalg.norm(x - np.asarray(center, float), axis=1) < radius
+    sel = np.linalg.norm(x - c, axis=1) < radius
     if not np.any(sel):
         return np.full(2, np.nan)
+    dx = x[sel] - c
+    A = np.column_stack([np.ones(len(dx)), dx])
+    if len(dx) >= 3 and np.linalg.matrix_rank(A) == 3:
+        return np.linalg.lstsq(A, sim.discs.u[sel], rcond=None)[0][0]
     return sim.discs.u[sel].mean(axis=0)
