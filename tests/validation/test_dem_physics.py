@@ -239,3 +239,13 @@ def test_nan_stops_the_run_naming_step_and_particle():
     with pytest.raises(SolverError, match="particle 1"):
         sim.step(10)
     assert sim.steps >= 1
+
+
+def test_neighbour_grid_stays_small_when_a_disc_flies_away():
+    """One disc 1e6 radii away must not make a grid of 1e12 cells."""
+    pos = np.array([[0.0, 0.0], [2 * R, 0.0], [1e6 * R, 3e5 * R]])
+    r = np.full(3, R)
+    empty = np.zeros(4, dtype=np.int64)
+    none = np.zeros(0, dtype=np.int64)
+    ci, cj, _, _ = K.neighbour_pairs(pos, r, 0.1 * R, empty, none, empty, none, np.zeros(0))
+    assert list(zip(ci, cj, strict=True)) == [(0, 1)]

@@ -243,11 +243,18 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
 # ---------------------------------------------------------------- neighbour search
 @njit(cache=True)
 def _cells(pos, cell):
+    """Counting sort of the particles into square cells of side >= ``cell``; the side grows
+    when the particles spread out, so that there are never more than ``4 n + 16`` cells."""
     lo_x = pos[:, 0].min()
     lo_y = pos[:, 1].min()
-    nx = int((pos[:, 0].max() - lo_x) / cell) + 1
-    ny = int((pos[:, 1].max() - lo_y) / cell) + 1
     n = pos.shape[0]
+    ext_x = pos[:, 0].max() - lo_x
+    ext_y = pos[:, 1].max() - lo_y
+    cells = 4.0 * n + 16.0
+    cell = max(cell, np.sqrt(ext_x * ext_y / cells), max(ext_x, ext_y) / cells)
+    cell *= 1.0 + 1e-12
+    nx = int(ext_x / cell) + 1
+    ny = int(ext_y / cell) + 1
     cid = np.empty(n, dtype=np.int64)
     for i in range(n):
         cx = int((pos[i, 0] - lo_x) / cell)
