@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bemdem.errors import SolverError
-from conftest import circle, polygon, region
+from conftest import circle, observed_order, polygon, region
 
 SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
 NAMES = ("bottom", "right", "top", "left")
@@ -121,26 +121,42 @@ def test_uniform_traction_gives_exact_consistent_nodal_forces(element, weights):
     assert Fy.sum() == pytest.approx(p * 1.0, rel=1e-10)
 
 
-@pytest.mark.parametrize("infinite", [False, True])
-def test_stiffness_symmetric_within_discretisation_and_positive_definite(infinite):
+@pytest.mark.parametrize("infinite,order", [(False, 1.5), (True, 3.0)])
+def test_stiffness_symmetric_within_discretisation_and_positive_definite(infinite, order):
+    """Collocation makes K unsymmetric entry by entry at the element scale (a few per cent
+    near the diagonal, whatever h); on smooth interface modes its asymmetry vanishes with
+    refinement at an observed order, and its symmetric part is positive definite (but for
+    the two free translations of an infinite region)."""
+    sizes = np.array([0.2, 0.1, 0.05])
     asym = []
-    for h in (0.2, 0.1, 0.05):
+    for h in sizes:
         if infinite:
             reg = region([circle((0, 0), 1.0, "wall", size=h)], infinite=True)
             cond = reg.condense(["wall"])
+            s = np.arctan2(cond.points[:, 1], cond.points[:, 0])
+            funcs = [f(m * s) for m in range(1, 5) for f in (np.cos, np.sin)]
         else:
             reg = region([polygon(SQUARE, NAMES, size=h)],
                          conditions={"bottom": {"displacement": (0, 0)}})
             cond = reg.condense(["top"])
+            funcs = [np.cos(m * np.pi * cond.points[:, 0]) for m in range(4)]
+        modes = []
+        for f in funcs:
+            for comp in range(2):
+                u = np.zeros((len(f), 2))
+                u[:, comp] = f
+                modes.append(u.ravel())
+        V = np.array(modes).T
         Kc = cond.K
-        asym.append(np.abs(Kc - Kc.T).max() / np.abs(Kc).max())
+        Kr = V.T @ Kc @ V
+        asym.append(np.abs(Kr - Kr.T).max() / np.abs(Kr).max())
         ev = np.sort(np.linalg.eigvalsh(0.5 * (Kc + Kc.T)))
         n_free = 2 if infinite else 0  # rigid translations of an infinite plane cost nothing
         assert np.abs(ev[:n_free]).max(initial=0) < 1e-8 * ev[-1]
         assert ev[n_free] > 0
         assert cond.supported
-    assert asym[-1] < 0.1
-    assert asym[-1] < asym[0]
+    assert observed_order(sizes, asym) >= order
+    assert asym[-1] < 1e-2
 
 
 def test_floating_without_interface_gives_rigid_modes_and_refuses_forces():
