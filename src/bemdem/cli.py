@@ -149,6 +149,19 @@ def run(
             if _scalar(value):
                 table.add_row(Text(str(key)), Text("null" if value is None else str(value)))
         out.print(table)
+        validation = summary.get("validation")
+        if isinstance(validation, dict):
+            vt = Table(title=f"against the {validation.get('kind', 'reference')} solution "
+                       "(max error / max analytic value)")
+            vt.add_column("sample")
+            for col in ("u_r", "sigma_tt", "sigma_rr"):
+                vt.add_column(col)
+            for sample, errs in validation.items():
+                if isinstance(errs, dict):
+                    vt.add_row(Text(sample), *(Text(f"{errs[f'{c}_max_rel_error']:.2e}")
+                                               if f"{c}_max_rel_error" in errs else Text("-")
+                                               for c in ("u_r", "sigma_tt", "sigma_rr")))
+            out.print(vt)
     if status == "failed":
         _error(f"run failed: {summary.get('message', 'no message')}")
         raise typer.Exit(EXIT_FAILED)
