@@ -114,3 +114,32 @@ def test_builtin_dem_block_example(tmp_path):
     # nu = 0: axial strain p / E between the two middle probes
     strain = (p[2, 3] - p[1, 3]) / 0.1
     assert strain == pytest.approx(expected / 1e11, rel=0.03)
+
+
+def test_slanted_edge_loads_the_whole_staircase(tmp_path):
+    """A hexagonal lattice under a slanted edge: the loaded discs cover the edge without
+    holes wider than two diameters, and their forces sum to t * length * thickness."""
+    from bemdem.model.build_dem import build_dem
+    from bemdem.model.load import load_model
+
+    text = """
+name: slant
+materials: {rock: {E: 1.0e9, nu: 0.1, density: 2000.0}}
+subdomains:
+  t:
+    type: dem
+    material: rock
+    region: {polygon: [[0, 0], [2, 0], [1.2, 1], [0, 1]], names: [base, slant, top, left]}
+    packing: {kind: hexagonal, radius: 0.05}
+    conditions: [{on: slant, traction: [-1.0e5, 0.0]}]
+"""
+    path = tmp_path / "m.yaml"
+    path.write_text(text)
+    setup = build_dem(load_model(str(path)), "t")
+    f = setup.sim.discs.f_ext
+    loaded = np.flatnonzero(np.abs(f[:, 0]) > 0)
+    length = np.hypot(0.8, 1.0)
+    assert f[:, 0].sum() == pytest.approx(-1e5 * length, rel=1e-9)
+    x = setup.sim.discs.x0[loaded]
+    along = np.sort((x - [2.0, 0.0]) @ (np.array([-0.8, 1.0]) / length))
+    assert np.diff(along).max() < 4 * 0.05

@@ -249,3 +249,67 @@ def test_neighbour_grid_stays_small_when_a_disc_flies_away():
     none = np.zeros(0, dtype=np.int64)
     ci, cj, _, _ = K.neighbour_pairs(pos, r, 0.1 * R, empty, none, empty, none, np.zeros(0))
     assert list(zip(ci, cj, strict=True)) == [(0, 1)]
+
+
+def _disc_on_floor(law, **kw):
+    d = Discs.from_packing(np.array([[0.0, R * (1 - 1e-3)]]), np.array([R]), RHO)
+    b = Bonds.between(d.positions, np.zeros((0, 2), np.int64), law.kn, law.kt)
+    return Simulation(d, b, law, Damping("none"), walls=[Wall((0, 0), (0, 1))], **kw)
+
+
+def test_disc_rolling_on_a_wall_without_slip_feels_no_friction():
+    law = ContactLaw(kn=1e6, kt=5e5, friction=0.5)
+    sim = _disc_on_floor(law)
+    d = sim.discs
+    d.fix[0, 1] = 1
+    d.v[0, 0], d.omega[0] = 1.0, -1.0 / R  # contact point at rest
+    ke0 = d.kinetic_energy()
+    sim.step(2000)
+    assert d.kinetic_energy() == pytest.approx(ke0, rel=1e-9)
+    assert abs(sim._wall_ft[0, 0]) < 1e-9
+
+
+def test_spinning_disc_on_a_wall_is_braked():
+    """Held in place, a spinning disc winds up the wall's tangential spring: the torque
+    opposes the spin, and without slip the exchange is elastic."""
+    law = ContactLaw(kn=1e6, kt=5e5, friction=0.5)
+    sim = _disc_on_floor(law)
+    d = sim.discs
+    d.fix[0, :2] = 1  # held in place, free to spin
+    sim.dt = 0.05 * sim.dt_crit  # resolve the torsional mode: half-step velocities
+    d.omega[0] = 1.0
+    om = []
+    for _ in range(3000):
+        sim.step(1)
+        om.append(d.omega[0])
+    om = np.abs(om)
+    assert om.max() <= 1.01  # no energy from the wall (half-step velocities: O(dt^2))
+    assert om.min() < 0.1  # its torque opposes the spin
+
+
+@pytest.mark.parametrize("xi", [0.3, 1.0])
+def test_viscous_damping_is_stable_at_the_default_step_and_dissipates(xi):
+    rng = np.random.default_rng(5)
+    pos, pairs = _hex_block(10, 10)
+    law = ContactLaw(kn=1e7, kt=3e7)
+    sim = _sim(pos, pairs, law, damping="viscous", coef=xi, dt=None)
+    sim.dt = 0.99 * sim.dt_crit
+    sim.discs.v[:] = rng.normal(0, 0.01, sim.discs.v.shape)
+    e0 = sim.discs.kinetic_energy()
+    sim.step(3000)
+    e1 = sim.discs.kinetic_energy() + sim.strain_energy()
+    assert np.isfinite(e1) and e1 < e0
+
+
+def test_dashpot_cannot_pull_unbonded_discs_together_or_exceed_friction():
+    law = ContactLaw(kn=1e6, kt=5e5, friction=0.2)
+    d = Discs.from_packing(np.array([[0.0, 0.0], [2 * R - 1e-4, 0.0]]), np.full(2, R), RHO)
+    b = Bonds.between(d.positions, np.zeros((0, 2), np.int64), law.kn, law.kt)
+    sim = Simulation(d, b, law, Damping("viscous", 1.0), dt=1e-7)
+    d.v[1] = (1.0, 1.0)  # separating fast, sliding fast
+    sim.step(1)
+    f = sim._cf[0]
+    n = np.array([1.0, 0.0])
+    fn = -f @ n  # force on the first disc along -n: compression pushes it away
+    assert f @ n <= 1e-12  # never pulled towards the second disc
+    assert abs(f[1]) <= 0.2 * abs(f @ n) + 1e-12 or fn == 0

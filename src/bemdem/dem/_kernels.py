@@ -54,6 +54,16 @@ def _frictional(fn_el, ft, kt, vt, dt, mu):
     return ft
 
 
+@njit(cache=True, inline="always")
+def _dashpot_unbonded(fn, f_t, vn, vt, meff, kn, kt, damp_n, damp_t, mu):
+    """Add the contact dashpots of an unbonded contact, keeping it compression-only and
+    within the Coulomb limit."""
+    fn = min(fn + 2.0 * damp_n * np.sqrt(meff * kn) * vn, 0.0)
+    f_t = f_t + 2.0 * damp_t * np.sqrt(meff * kt) * vt
+    lim = mu * abs(fn)
+    return fn, min(max(f_t, -lim), lim)
+
+
 @njit(parallel=True, cache=True)
 def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
                 damp_n, damp_t, t_now, dt, out_f, out_mi, out_mj, t_break, x_break):
@@ -98,9 +108,12 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
         ft[b] = f_t
         if damp_n > 0.0 or damp_t > 0.0:
             meff = m[i] * m[j] / (m[i] + m[j])
-            if state[b] == INTACT or r[i] + r[j] - d > 0.0:
+            if state[b] == INTACT:
                 fn += 2.0 * damp_n * np.sqrt(meff * kn[b]) * vn
                 f_t += 2.0 * damp_t * np.sqrt(meff * kt[b]) * vt
+            elif r[i] + r[j] - d > 0.0:
+                fn, f_t = _dashpot_unbonded(fn, f_t, vn, vt, meff, kn[b], kt[b], damp_n,
+                                            damp_t, mu)
         out_f[b, 0] = fn * nx + f_t * tx
         out_f[b, 1] = fn * ny + f_t * ty
         out_mi[b] = r[i] * f_t
@@ -134,8 +147,7 @@ def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
         ft[c] = f_t
         if damp_n > 0.0 or damp_t > 0.0:
             meff = m[i] * m[j] / (m[i] + m[j])
-            fn += 2.0 * damp_n * np.sqrt(meff * kn) * vn
-            f_t += 2.0 * damp_t * np.sqrt(meff * kt) * vt
+            fn, f_t = _dashpot_unbonded(fn, f_t, vn, vt, meff, kn, kt, damp_n, damp_t, mu)
         out_f[c, 0] = fn * nx + f_t * tx
         out_f[c, 1] = fn * ny + f_t * ty
         out_mi[c] = r[i] * f_t
@@ -199,7 +211,8 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
             if ov > 0.0:
                 fn = kn_w * ov
                 wtx, wty = -wny, wnx
-                vt = (v[i, 0] * wtx + v[i, 1] * wty) + om[i] * r[i] - walls[w, 4]
+                # slip of the contact point, at -r n from the centre
+                vt = (v[i, 0] * wtx + v[i, 1] * wty) - om[i] * r[i] - walls[w, 4]
                 f_t = _frictional(fn, wall_ft[i, w], kt_w, -vt, dt, mu_w)
                 wall_ft[i, w] = f_t
                 fx += fn * wnx + f_t * wtx
@@ -390,7 +403,7 @@ def partners(n, ptr, ids, sgn, ci, cj):
 # ---------------------------------------------------------------- diagnostics
 @njit(cache=True)
 def critical_step_bound(x0, u, r, m, inertia, bi, bj, kn, kt, state, ci, cj, kn_c, kt_c,
-                        kn_w, n_walls):
+                        kn_w, kt_w, n_walls):
     """Largest eigenvalue bound of ``M^-1 K`` (Gershgorin, symmetric scaling).
 
     Each contact contributes ``k g g^T`` with ``g_n = (-n, n, 0, 0)`` and
@@ -421,8 +434,15 @@ def critical_step_bound(x0, u, r, m, inertia, bi, bj, kn, kt, state, ci, cj, kn_
                 rows[pi, pd] += k_n * abs(gn[a]) * an + k_t * abs(gt[a]) * at
     lam = 0.0
     for i in range(n):
-        rows[i, 0] += n_walls * kn_w / m[i]
-        rows[i, 1] += n_walls * kn_w / m[i]
+        if n_walls > 0:
+            # a wall: normal spring on (u) and tangential spring on (u . t, -r theta),
+            # bounded for any wall direction (|t_x| + |t_y| <= sqrt 2)
+            sm = np.sqrt(m[i])
+            si = np.sqrt(inertia[i])
+            s_t = np.sqrt(2.0) / sm + r[i] / si
+            rows[i, 0] += n_walls * (2.0 * kn_w / m[i] + kt_w * s_t / sm)
+            rows[i, 1] += n_walls * (2.0 * kn_w / m[i] + kt_w * s_t / sm)
+            rows[i, 2] += n_walls * kt_w * (r[i] / si) * s_t
         for a in range(3):
             lam = max(lam, rows[i, a])
     return lam

@@ -157,14 +157,29 @@ class Simulation:
         """``2 / omega_max`` with omega_max^2 bounded by Gershgorin on ``M^-1 K``.
 
         Bonds and unbonded neighbour pairs count as springs ``kn``, ``kt``; each wall adds
-        ``kn``.  The bound is exact for a uniform chain (``dt = sqrt(m / k)``).
+        its normal and tangential springs.  The bound is exact for a uniform chain
+        (``dt = sqrt(m / k)``).  With viscous damping of ratio xi the central-difference limit
+        of a damped oscillator with half-step velocities, ``(sqrt(1 + xi^2) - xi) 2 / omega``,
+        is used, with the ratio raised to ``xi sqrt(z)`` for the most connected disc (z
+        contacts), whose dashpots all act on its fastest modes.
         """
         d, b = self.discs, self.bonds
         lam = K.critical_step_bound(
             d.x0, d.u, d.radius, d.mass, d.inertia, b.i, b.j, b.kn, b.kt, b.state,
-            self._ci, self._cj, self.law.kn, self.law.kt, self.law.kn, len(self.walls),
+            self._ci, self._cj, self.law.kn, self.law.kt, self.law.kn, self.law.kt,
+            len(self.walls),
         )
-        return float(2.0 / np.sqrt(lam)) if lam > 0 else np.inf
+        if not lam > 0:
+            return np.inf
+        dt = 2.0 / np.sqrt(lam)
+        if self.damping.kind == "viscous":
+            # the dashpots of all z contacts of a disc act on its fastest mode together:
+            # its damping ratio is up to xi sqrt(z / 2) for translation (equal masses,
+            # m_eff = m / 2), and sqrt(2) more for the rotation of a disc (I / r^2 = m / 2)
+            z = np.diff(self._bptr) + np.diff(self._cptr)
+            xi = self.damping.coefficient * np.sqrt(max(int(z.max(initial=1)), 1))
+            dt *= np.sqrt(1.0 + xi * xi) - xi
+        return float(dt)
 
     def step(self, n: int = 1, load: float | Callable[[float], float] = 1.0,
              check_every: int = 100) -> None:

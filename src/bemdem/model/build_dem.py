@@ -1,7 +1,8 @@
 """Builder of a ``type: dem`` subdomain: packing, bonds, calibration, conditions.
 
-Conditions act on the discs next to a named edge: those whose gap to the edge is within
-``r_max`` of the smallest gap (the outer layer of a lattice, both rows of a zigzag edge).
+Conditions act on the discs next to a named edge: along the edge, in strips of width
+``2 r_max``, those within ``r_max`` of the strip's smallest gap (the outer layer of a
+lattice, both rows of a zigzag edge, the steps of a staircase under a slanted edge).
 A displacement moves them (per component); a traction or pressure becomes forces shared
 among them by their tributary length along the edge, ``F_i = t l_i thickness``.
 """
@@ -91,14 +92,25 @@ def _region(spec: DemSubdomain, label: str) -> tuple[Region2D, list[tuple]]:
     return reg, edges
 
 
-def _layer(gap: np.ndarray, rmax: float) -> np.ndarray:
-    """The discs of the layer next to an edge: gap to it within ``rmax`` of the smallest
-    (a lattice need not fill a region up to every edge); none if no disc is within two
-    diameters."""
-    g0 = float(gap.min())
-    if g0 > 4 * rmax:
+def _layer(gap: np.ndarray, proj: np.ndarray, rmax: float) -> np.ndarray:
+    """The discs of the layer next to an edge.
+
+    Along the edge (``proj``: position along it) the discs are binned in strips of width
+    ``2 r_max``; in each strip those within ``r_max`` of the strip's smallest gap are kept,
+    so that a staircase of lattice discs under a slanted or curved edge is followed.  Discs
+    farther than four diameters from the edge are never taken.
+    """
+    near = np.flatnonzero(gap <= float(gap.min()) + 4 * rmax) if gap.size else gap
+    if near.size == 0 or gap[near].min() > 4 * rmax:
         return np.zeros(0, dtype=np.int64)
-    return np.flatnonzero(gap <= g0 + rmax * (1 + 1e-9))
+    strip = np.floor(proj[near] / (2 * rmax)).astype(np.int64)
+    strip -= strip.min()
+    best = np.full(strip.max() + 1, np.inf)
+    np.minimum.at(best, strip, gap[near])
+    # a strip with no disc at the surface takes its neighbours' level
+    lo = np.minimum(best, np.minimum(np.roll(best, 1), np.roll(best, -1)))
+    keep = gap[near] <= np.minimum(best[strip], lo[strip] + rmax) + rmax * (1 + 1e-9)
+    return near[keep]
 
 
 def _edge_particles(edge, pos, radii, rmax):
@@ -109,7 +121,7 @@ def _edge_particles(edge, pos, radii, rmax):
         L = float(np.linalg.norm(v))
         s = np.clip((pos - a) @ v / (L * L), 0.0, 1.0)
         dist = np.linalg.norm(pos - (a + s[:, None] * v), axis=1)
-        ids = _layer(dist - radii, rmax)
+        ids = _layer(dist - radii, s * L, rmax)
         proj = s[ids] * L
         normals = np.repeat(nrm[None, :], ids.size, axis=0)
         closed = False
@@ -117,7 +129,8 @@ def _edge_particles(edge, pos, radii, rmax):
         _, c, R, sgn, _ = edge
         d = pos - c
         rr = np.linalg.norm(d, axis=1)
-        ids = _layer(np.abs(rr - R) - radii, rmax)
+        ids = _layer(np.abs(rr - R) - radii, np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * np.pi) * R,
+                     rmax)
         ang = np.mod(np.arctan2(d[ids, 1], d[ids, 0]), 2 * np.pi)
         proj = ang * R
         L = 2 * np.pi * R
