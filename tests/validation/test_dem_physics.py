@@ -313,3 +313,23 @@ def test_dashpot_cannot_pull_unbonded_discs_together_or_exceed_friction():
     fn = -f @ n  # force on the first disc along -n: compression pushes it away
     assert f @ n <= 1e-12  # never pulled towards the second disc
     assert abs(f[1]) <= 0.2 * abs(f @ n) + 1e-12 or fn == 0
+
+
+def test_bond_across_a_gap_conserves_angular_momentum():
+    """Levers in the ratio of the radii: sum of x cross F plus moments vanishes per contact."""
+    law = ContactLaw(kn=1e6, kt=5e5)
+    pos = np.array([[0.0, 0.0], [2.4 * R, 0.0]])  # gap of 0.4 R
+    sim = _sim(pos, [[0, 1]], law, radii=[R, 0.8 * R])
+    sim.dt = 0.05 * sim.dt_crit
+    d = sim.discs
+    d.v[1] = (0.0, 0.05)
+    d.omega[:] = (3.0, -7.0)
+
+    def ang():
+        x = d.positions
+        return float(np.sum(d.inertia * d.omega)
+                     + np.sum(d.mass * (x[:, 0] * d.v[:, 1] - x[:, 1] * d.v[:, 0])))
+
+    l0 = ang()
+    sim.step(5000)
+    assert ang() == pytest.approx(l0, rel=1e-6)

@@ -1,15 +1,19 @@
 """Numba kernels of the bonded-disc DEM (private; plain arrays in and out).
 
 Contact kinematics of discs i, j (radii r_i, r_j) at distance d along the unit normal
-``n = (x_j - x_i) / d`` with tangent ``t = (-n_y, n_x)``:
+``n = (x_j - x_i) / d`` with tangent ``t = (-n_y, n_x)``, the contact point dividing the
+centre line in the ratio of the radii (levers ``l_i = d r_i / (r_i + r_j)``,
+``l_j = d - l_i``):
 
     v_n = (v_j - v_i) . n
-    v_t = (v_j - v_i) . t - (omega_i r_i + omega_j r_j)
+    v_t = (v_j - v_i) . t - (omega_i l_i + omega_j l_j)
 
 Forces are stored as scalars in the (n, t) frame of the contact, ``f_n`` tension
 positive and ``f_t`` the tangential spring force; the force on i is ``f_n n + f_t t``
-and on j its opposite; the moments are ``M_i = r_i f_t``, ``M_j = r_j f_t`` (Onate &
-Rojek 2004, section 3; paper section 3).
+and on j its opposite; the moments are ``M_i = l_i f_t``, ``M_j = l_j f_t`` (Onate &
+Rojek 2004, section 3; paper section 3).  With the levers summing to d, a rigid rotation
+of the pair makes no tangential motion and the contact conserves angular momentum
+exactly, also for bonds across a gap.
 
 Bonded (intact) contact, elastic and perfectly brittle::
 
@@ -83,7 +87,9 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
         dvx = v[j, 0] - v[i, 0]
         dvy = v[j, 1] - v[i, 1]
         vn = dvx * nx + dvy * ny
-        vt = dvx * tx + dvy * ty - (om[i] * r[i] + om[j] * r[j])
+        li = d * r[i] / (r[i] + r[j])
+        lj = d - li
+        vt = dvx * tx + dvy * ty - (om[i] * li + om[j] * lj)
         f_t = ft[b]
         if state[b] == INTACT:
             fn = kn[b] * (d - d0[b])
@@ -116,8 +122,8 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
                                             damp_t, mu)
         out_f[b, 0] = fn * nx + f_t * tx
         out_f[b, 1] = fn * ny + f_t * ty
-        out_mi[b] = r[i] * f_t
-        out_mj[b] = r[j] * f_t
+        out_mi[b] = li * f_t
+        out_mj[b] = lj * f_t
 
 
 @njit(parallel=True, cache=True)
@@ -141,7 +147,9 @@ def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
         dvx = v[j, 0] - v[i, 0]
         dvy = v[j, 1] - v[i, 1]
         vn = dvx * nx + dvy * ny
-        vt = dvx * tx + dvy * ty - (om[i] * r[i] + om[j] * r[j])
+        li = d * r[i] / (r[i] + r[j])
+        lj = d - li
+        vt = dvx * tx + dvy * ty - (om[i] * li + om[j] * lj)
         fn = -kn * ov
         f_t = _frictional(fn, ft[c], kt, vt, dt, mu)
         ft[c] = f_t
@@ -150,8 +158,8 @@ def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
             fn, f_t = _dashpot_unbonded(fn, f_t, vn, vt, meff, kn, kt, damp_n, damp_t, mu)
         out_f[c, 0] = fn * nx + f_t * tx
         out_f[c, 1] = fn * ny + f_t * ty
-        out_mi[c] = r[i] * f_t
-        out_mj[c] = r[j] * f_t
+        out_mi[c] = li * f_t
+        out_mj[c] = lj * f_t
 
 
 @njit(parallel=True, cache=True)
@@ -469,8 +477,9 @@ def strain_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, ft, state, ci, cj, kn_c, 
             f_t = ft[b] if p == 0 else ftc[b]
             d, nx, ny = _frame(x0, u, i, j)
             tx, ty = -ny, nx
+            li = d * r[i] / (r[i] + r[j])
             vt = ((v[j, 0] - v[i, 0]) * tx + (v[j, 1] - v[i, 1]) * ty
-                  - (om[i] * r[i] + om[j] * r[j]))
+                  - (om[i] * li + om[j] * (d - li)))
             if p == 0 and state[b] == INTACT:
                 fn = k_n * (d - d0[b])
                 f_t = f_t + k_t * vt * dt
