@@ -175,9 +175,11 @@ def build_dem(model: Model, name: str) -> DemSetup:
     cal = None
     kn, kt = bs.kn, bs.kt
     if kn == "auto" or kt == "auto":
+        gap = (float(bs.tolerance) / float(pk_spec.r_min)
+               if bs.tolerance is not None and pk_spec.kind == "random" else 0.05)
         try:
             cal = calibrate(pk_spec.kind, float(mat.E), float(mat.nu), t, model.plane,
-                            pk_spec.r_min, pk_spec.r_max, pk_spec.seed)
+                            pk_spec.r_min, pk_spec.r_max, pk_spec.seed, bond_gap=gap)
         except ModelError as exc:
             raise ModelError(f"{label}.bonds.kn: auto: {exc}") from None
         kn = cal.kn if kn == "auto" else float(kn)
