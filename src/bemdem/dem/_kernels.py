@@ -162,6 +162,25 @@ def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
         out_mj[c] = lj * f_t
 
 
+@njit(cache=True, inline="always")
+def _gather(i, ptr, ids, sgn, f, mi, mj):
+    """Force and moment on particle i from the pairs of its CSR incidence."""
+    fx = 0.0
+    fy = 0.0
+    mz = 0.0
+    for k in range(ptr[i], ptr[i + 1]):
+        c = ids[k]
+        if sgn[k] > 0:
+            fx += f[c, 0]
+            fy += f[c, 1]
+            mz += mi[c]
+        else:
+            fx -= f[c, 0]
+            fy -= f[c, 1]
+            mz += mj[c]
+    return fx, fy, mz
+
+
 @njit(parallel=True, cache=True)
 def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
               bptr, bid, bsgn, bf, bmi, bmj, cptr, cid, csgn, cf, cmi, cmj,
@@ -191,26 +210,11 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
         fx = scale * f_ext[i, 0]
         fy = scale * f_ext[i, 1]
         mz = scale * m_ext[i]
-        for k in range(bptr[i], bptr[i + 1]):
-            b = bid[k]
-            if bsgn[k] > 0:
-                fx += bf[b, 0]
-                fy += bf[b, 1]
-                mz += bmi[b]
-            else:
-                fx -= bf[b, 0]
-                fy -= bf[b, 1]
-                mz += bmj[b]
-        for k in range(cptr[i], cptr[i + 1]):
-            c = cid[k]
-            if csgn[k] > 0:
-                fx += cf[c, 0]
-                fy += cf[c, 1]
-                mz += cmi[c]
-            else:
-                fx -= cf[c, 0]
-                fy -= cf[c, 1]
-                mz += cmj[c]
+        gx, gy, gm = _gather(i, bptr, bid, bsgn, bf, bmi, bmj)
+        hx, hy, hm = _gather(i, cptr, cid, csgn, cf, cmi, cmj)
+        fx += gx + hx
+        fy += gy + hy
+        mz += gm + hm
         px = x0[i, 0] + u[i, 0]
         py = x0[i, 1] + u[i, 1]
         for w in range(nw):
