@@ -124,6 +124,7 @@ def dem_summary(setup: DemSetup, hist: History) -> dict:
         "neighbour_rebuilds": sim.rebuilds, "bonds_by_state": sim.bonds.counts(),
         "final": {k: last[k] for k in ("kinetic_energy", "strain_energy", "external_work",
                                        "unbalanced_ratio")},
+        "in_equilibrium": bool(last["unbalanced_ratio"] < 1e-3),
     }
 
 

@@ -164,6 +164,13 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
                     raise
             files += snap
             summary["subdomains"][name] = dem_run.dem_summary(setup, hist)
+            ratio = summary["subdomains"][name]["final"]["unbalanced_ratio"]
+            if not ratio < 1e-3:
+                summary["notes"].append(
+                    f"{name}: not in equilibrium at the end (unbalanced-force ratio "
+                    f"{ratio:.3g}); under the loads the assembly may be failing or collapsing, "
+                    "or the protocol is too short; see the history and damage outputs"
+                )
             with prog.stage("output", f"writing DEM outputs of '{name}'"):
                 files += dem_run.write_dem_outputs(setup, hist, out_dir, model.output.vtk,
                                                    model.output.figures)

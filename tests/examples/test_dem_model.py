@@ -81,6 +81,9 @@ def test_weak_bonds_break_and_the_damage_is_drawn(tmp_path):
     s = json.loads((out / "summary.json").read_text())["subdomains"]["block"]
     broken = s["bonds_by_state"]["broken_tension"] + s["bonds_by_state"]["broken_shear"]
     assert broken > 0
+    summary = json.loads((out / "summary.json").read_text())
+    if not s["in_equilibrium"]:
+        assert any("not in equilibrium" in n for n in summary["notes"])
     assert (out / "block_damage.png").read_bytes()[:4] == b"\x89PNG"
 
 
