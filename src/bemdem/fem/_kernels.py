@@ -1,0 +1,33 @@
+"""Numba kernels of the explicit FEM zone (private; plain arrays in and out)."""
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(parallel=True, cache=True)
+def element_forces(Ke, conn, u, out):
+    """Internal forces of every element ``out[e] = Ke[e] u_e`` ([e, 2 nen])."""
+    ne, nen = conn.shape
+    for e in prange(ne):
+        for a in range(2 * nen):
+            acc = 0.0
+            for b in range(nen):
+                node = conn[e, b]
+                acc += Ke[e, a, 2 * b] * u[node, 0] + Ke[e, a, 2 * b + 1] * u[node, 1]
+            out[e, a] = acc
+
+
+@njit(parallel=True, cache=True)
+def step(u, v, mass, fix, vpres, f_ext, scale, f_int, alpha, dt):
+    """Central differences (paper eq. 23 with eqs. 8-9): ``v += (f_ext - f_int) / m dt``,
+    ``u += v dt``, Cundall local damping ``alpha`` per degree of freedom."""
+    for i in prange(u.shape[0]):
+        for c in range(2):
+            if fix[i, c]:
+                v[i, c] = vpres[i, c]
+            else:
+                f = scale * f_ext[i, c] - f_int[i, c]
+                if alpha > 0.0:
+                    f -= alpha * abs(f) * np.sign(v[i, c])
+                v[i, c] += f / mass[i] * dt
+            u[i, c] += v[i, c] * dt

@@ -1,0 +1,143 @@
+"""Explicit dynamic FEM (paper eq. 23): ``M u'' = F_ext - F_int``, central differences.
+
+Plane bilinear quadrilaterals (quad4) with full 2 x 2 Gauss integration, so that no
+hourglass mode exists and no hourglass control is needed (shear locking in bending is
+the price, see Hughes 2000, section 4.7), and constant-strain triangles (tri3).  Small
+strains, linear elasticity ``sigma = D eps`` with
+``D = [[l + 2m, l, 0], [l, l + 2m, 0], [0, 0, m]]`` (plane strain Lame constants, or
+plane stress through the effective Poisson ratio).  Element stiffnesses are formed once,
+``K_e = int B^T D B t dA``; the lumped mass gives each node ``rho t A_e / nen`` of every
+element (exact row sums of the consistent mass for these elements on parallelograms).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bemdem.elastic import Elastic
+from bemdem.errors import ModelError, SolverError
+from bemdem.fem import _kernels as K
+from bemdem.fem.mesh import FemMesh
+
+__all__ = ["FemModel", "d_matrix"]
+
+_GP = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+
+
+def d_matrix(material: Elastic) -> np.ndarray:
+    """Plane elasticity matrix [3, 3] for (eps_xx, eps_yy, gamma_xy)."""
+    G, v = material.G, material.nu_eff
+    lam = 2 * G * v / (1 - 2 * v)
+    return np.array([[lam + 2 * G, lam, 0.0], [lam, lam + 2 * G, 0.0], [0.0, 0.0, G]])
+
+
+def _b_matrices(mesh: FemMesh, points) -> tuple[np.ndarray, np.ndarray]:
+    """Strain-displacement matrices ``B`` [e, g, 3, 2 nen] and ``det J`` [e, g] at the
+    local points [(xi, eta), ...] (ignored for tri3, whose strain is constant)."""
+    xe = mesh.nodes[mesh.elements]  # [e, nen, 2]
+    if mesh.kind == "quad4":
+        pts = np.asarray(points, float)
+        xi, eta = pts[:, 0], pts[:, 1]
+        dN = 0.25 * np.stack([
+            np.stack([-(1 - eta), (1 - eta), (1 + eta), -(1 + eta)], axis=1),
+            np.stack([-(1 - xi), -(1 + xi), (1 + xi), (1 - xi)], axis=1)], axis=1)  # [g,2,4]
+        J = np.einsum("gka,eaj->egkj", dN, xe)
+        detJ = np.linalg.det(J)
+        dNx = np.linalg.solve(J, np.broadcast_to(dN, J.shape[:2] + dN.shape[1:]))
+    else:
+        x, y = xe[:, :, 0], xe[:, :, 1]
+        A2 = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
+        b = np.stack([y[:, 1] - y[:, 2], y[:, 2] - y[:, 0], y[:, 0] - y[:, 1]], axis=1)
+        c = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], axis=1)
+        dNx = np.stack([b, c], axis=1)[:, None] / A2[:, None, None, None]
+        detJ = (0.5 * A2)[:, None]
+    ne, ng, _, nen = dNx.shape
+    B = np.zeros((ne, ng, 3, 2 * nen))
+    B[:, :, 0, 0::2], B[:, :, 1, 1::2] = dNx[:, :, 0], dNx[:, :, 1]
+    B[:, :, 2, 0::2], B[:, :, 2, 1::2] = dNx[:, :, 1], dNx[:, :, 0]
+    return B, detJ
+
+
+class FemModel:
+    """Plane elastic explicit FEM on ``mesh``.
+
+    Attributes
+    ----------
+    u, v : [n, 2] displacements and half-step velocities; f_ext : [n, 2] external forces
+    fix : [n, 2] bool prescribed components, following ``vpres`` [n, 2]
+    mass : [n] lumped nodal masses; dt_crit : critical step (Gershgorin bound on M^-1 K)
+    """
+
+    def __init__(self, mesh: FemMesh, material: Elastic, density: float,
+                 thickness: float = 1.0, damping: float = 0.0, dt: float | None = None,
+                 safety: float = 0.8):
+        if not density > 0:
+            raise ModelError(f"density must be positive (got {density})")
+        areas = mesh.areas()
+        bad = np.flatnonzero(areas <= 0)
+        if bad.size:
+            raise ModelError(f"element {int(bad[0])} has non-positive area (inverted or "
+                             f"degenerate); {bad.size} element(s)")
+        self.mesh, self.material, self.thickness = mesh, material, float(thickness)
+        self.D = d_matrix(material)
+        self.Ke = self._stiffness()
+        n = mesh.nodes.shape[0]
+        nen = mesh.elements.shape[1]
+        self.mass = np.zeros(n)
+        np.add.at(self.mass, mesh.elements.ravel(),
+                  np.repeat(density * self.thickness * areas / nen, nen))
+        self.u = np.zeros((n, 2))
+        self.v = np.zeros((n, 2))
+        self.f_ext = np.zeros((n, 2))
+        self.fix = np.zeros((n, 2), dtype=np.bool_)
+        self.vpres = np.zeros((n, 2))
+        self.alpha = float(damping)
+        self.f_int = np.zeros((n, 2))
+        self._fe = np.zeros((mesh.elements.shape[0], 2 * nen))
+        self.dt_crit = self._critical_step()
+        self.dt = safety * self.dt_crit if dt is None else float(dt)
+        if self.dt > self.dt_crit:
+            raise ModelError(f"time step {self.dt:.4g} s is above the critical step "
+                             f"{self.dt_crit:.4g} s of the FEM zone")
+        self.time = 0.0
+
+    def _stiffness(self) -> np.ndarray:
+        """``K_e = sum_g B^T D B det J w t`` for every element at once [e, 2 nen, 2 nen]."""
+        gauss = [(a, b) for a in _GP for b in _GP]  # weights 1 (quad4); tri3: one point
+        B, detJ = _b_matrices(self.mesh, gauss)
+        return np.einsum("egki,kl,eglj,eg->eij", B, self.D, B, detJ) * self.thickness
+
+    def _critical_step(self) -> float:
+        m = self.mesh
+        rows = np.zeros((m.nodes.shape[0], 2))
+        absK = np.abs(self.Ke).sum(axis=2)  # [e, 2 nen]
+        for c in range(2):
+            np.add.at(rows[:, c], m.elements.ravel(), absK[:, c::2].ravel())
+        lam = float((rows / self.mass[:, None]).max())
+        return 2.0 / np.sqrt(lam) if lam > 0 else np.inf
+
+    def internal_forces(self, u: np.ndarray | None = None) -> np.ndarray:
+        """Assembled ``F_int = K u`` [n, 2]."""
+        u = self.u if u is None else np.ascontiguousarray(u, float)
+        K.element_forces(self.Ke, self.mesh.elements, u, self._fe)
+        f = np.zeros_like(u)
+        nen = self.mesh.elements.shape[1]
+        np.add.at(f, self.mesh.elements.ravel(), self._fe.reshape(-1, nen, 2).reshape(-1, 2))
+        return f
+
+    def stresses(self) -> np.ndarray:
+        """Element stresses [e, 3] (xx, yy, xy) at the element centres."""
+        B, _ = _b_matrices(self.mesh, [(0.0, 0.0)])
+        ue = self.u[self.mesh.elements].reshape(len(self.mesh.elements), -1)
+        return np.einsum("kl,eli,ei->ek", self.D, B[:, 0], ue)
+
+    def step(self, n: int = 1, scale: float = 1.0) -> None:
+        """Advance ``n`` central-difference steps; non-finite results stop with a message."""
+        for _ in range(n):
+            self.f_int = self.internal_forces()
+            K.step(self.u, self.v, self.mass, self.fix, self.vpres, self.f_ext, scale,
+                   self.f_int, self.alpha, self.dt)
+            self.time += self.dt
+        if not np.all(np.isfinite(self.u)):
+            node = int(np.flatnonzero(~np.isfinite(self.u).all(axis=1))[0])
+            raise SolverError(f"FEM zone diverged by t = {self.time:.6g} s at node {node}")
