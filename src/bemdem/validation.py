@@ -52,13 +52,10 @@ def reference_samples(ref) -> dict[str, np.ndarray]:
     }
 
 
-def _analytic(ref, model, pts):
+def _analytic(ref, model, mat, pts):
+    """The closed form at ``pts`` for the material ``mat`` (Elastic) of the owning region."""
     c = np.asarray(ref.center, float)
-    mat = None
     s = model.insitu_stress
-    for sub in model.subdomains.values():
-        mat = model.materials[sub.material]
-        break
     if ref.kind == "kirsch":
         ur, ut = kirsch_polar_displacement(pts, c, ref.radius, s.sxx, s.syy, s.sxy, mat.E,
                                            mat.nu, model.plane)
@@ -96,7 +93,7 @@ def compare(model, regions, solutions) -> tuple[dict, dict]:
             continue
         u, s, _ = evaluate(regions[owner], solutions[owner], pts)
         r, th, *num = _polar(pts, ref.center, u, s)
-        ana = _analytic(ref, model, pts)
+        ana = _analytic(ref, model, regions[owner].material, pts)
         names = ("u_r", "u_t", "sigma_rr", "sigma_tt", "sigma_rt")
         errs = {}
         u_scale = max(np.abs(ana[0]).max(), np.abs(ana[1]).max())

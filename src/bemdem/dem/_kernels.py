@@ -47,6 +47,19 @@ def _frame(x0, u, i, j):
 
 
 @njit(cache=True, inline="always")
+def _kinematics(x0, u, v, om, r, i, j):
+    """Distance, unit normal, normal and tangential relative velocity and the levers."""
+    d, nx, ny = _frame(x0, u, i, j)
+    dvx = v[j, 0] - v[i, 0]
+    dvy = v[j, 1] - v[i, 1]
+    li = d * r[i] / (r[i] + r[j])
+    lj = d - li
+    vn = dvx * nx + dvy * ny
+    vt = -dvx * ny + dvy * nx - (om[i] * li + om[j] * lj)
+    return d, nx, ny, vn, vt, li, lj
+
+
+@njit(cache=True, inline="always")
 def _frictional(fn_el, ft, kt, vt, dt, mu):
     """Coulomb-limited incremental tangential spring for a compressive normal force."""
     ft = ft + kt * vt * dt
@@ -82,14 +95,8 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
     for b in prange(nb):
         i = bi[b]
         j = bj[b]
-        d, nx, ny = _frame(x0, u, i, j)
+        d, nx, ny, vn, vt, li, lj = _kinematics(x0, u, v, om, r, i, j)
         tx, ty = -ny, nx
-        dvx = v[j, 0] - v[i, 0]
-        dvy = v[j, 1] - v[i, 1]
-        vn = dvx * nx + dvy * ny
-        li = d * r[i] / (r[i] + r[j])
-        lj = d - li
-        vt = dvx * tx + dvy * ty - (om[i] * li + om[j] * lj)
         f_t = ft[b]
         if state[b] == INTACT:
             fn = kn[b] * (d - d0[b])
@@ -134,7 +141,7 @@ def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
     for c in prange(nc):
         i = ci[c]
         j = cj[c]
-        d, nx, ny = _frame(x0, u, i, j)
+        d, nx, ny, vn, vt, li, lj = _kinematics(x0, u, v, om, r, i, j)
         ov = r[i] + r[j] - d
         if ov <= 0.0:
             ft[c] = 0.0
@@ -144,12 +151,6 @@ def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
             out_mj[c] = 0.0
             continue
         tx, ty = -ny, nx
-        dvx = v[j, 0] - v[i, 0]
-        dvy = v[j, 1] - v[i, 1]
-        vn = dvx * nx + dvy * ny
-        li = d * r[i] / (r[i] + r[j])
-        lj = d - li
-        vt = dvx * tx + dvy * ty - (om[i] * li + om[j] * lj)
         fn = -kn * ov
         f_t = _frictional(fn, ft[c], kt, vt, dt, mu)
         ft[c] = f_t
@@ -479,11 +480,7 @@ def strain_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, ft, state, ci, cj, kn_c, 
             k_n = kn[b] if p == 0 else kn_c
             k_t = kt[b] if p == 0 else kt_c
             f_t = ft[b] if p == 0 else ftc[b]
-            d, nx, ny = _frame(x0, u, i, j)
-            tx, ty = -ny, nx
-            li = d * r[i] / (r[i] + r[j])
-            vt = ((v[j, 0] - v[i, 0]) * tx + (v[j, 1] - v[i, 1]) * ty
-                  - (om[i] * li + om[j] * (d - li)))
+            d, _, _, _, vt, _, _ = _kinematics(x0, u, v, om, r, i, j)
             if p == 0 and state[b] == INTACT:
                 fn = k_n * (d - d0[b])
                 f_t = f_t + k_t * vt * dt
