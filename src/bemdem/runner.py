@@ -151,6 +151,10 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
         from bemdem import dem_run
 
         for name, setup in dems.items():
+            if hasattr(setup, "mesh"):
+                _run_demfem(name, setup, model, out_dir, prog, summary)
+                dem_results[name] = setup
+                continue
             summary["subdomains"][name] = {"type": "dem", "particles": setup.sim.discs.n,
                                            "bonds": setup.sim.bonds.n}
             with prog.stage("dem", f"running DEM '{name}' ({setup.sim.discs.n} discs, "
@@ -192,8 +196,11 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
             for name, setup in dem_results.items():
                 sel = owners == name
                 if np.any(sel):
-                    u[sel], s[sel], rad = dem_run.dem_probes(setup, pts[sel],
-                                                             model.output.measure_radius)
+                    if hasattr(setup, "mesh"):
+                        from bemdem.demfem_run import demfem_probes as probe_fn
+                    else:
+                        probe_fn = dem_run.dem_probes
+                    u[sel], s[sel], rad = probe_fn(setup, pts[sel], model.output.measure_radius)
                     summary["subdomains"][name]["probe_measure_radius"] = rad
             files.append(write_probes_csv(out_dir / "probes.csv", names, pts, u, s).name)
     curves = None
@@ -244,3 +251,26 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
                 a = ref.radius if ref.kind == "kirsch" else ref.inner
                 files.append(figures.plot_reference(out_dir / f"{ref.kind}.png", ref.kind,
                                                     curves, a).name)
+
+
+def _run_demfem(name, setup, model: Model, out_dir: Path, prog: _Progress, summary: dict):
+    """Run a DEM/FEM subdomain alone on its own conditions and write its outputs."""
+    from bemdem import demfem_run
+
+    sim = setup.system.sim
+    summary["subdomains"][name] = {"type": "dem_fem", "particles": setup.n_real}
+    with prog.stage("dem", f"running DEM/FEM '{name}' ({setup.n_real} discs, "
+                    f"{len(setup.mesh.elements)} elements, dt = {sim.dt:.3g} s)"):
+        try:
+            hist = demfem_run.run_demfem(setup)
+        except BemdemError:
+            summary["subdomains"][name] = demfem_run.demfem_summary(setup, demfem_run.History())
+            summary["files"] += demfem_run.write_demfem_outputs(
+                setup, demfem_run.History(), out_dir, model.output.vtk, False)
+            raise
+    summary["subdomains"][name] = demfem_run.demfem_summary(setup, hist)
+    summary["notes"] += [f"{name}: {n}" for n in setup.system.notes]
+    with prog.stage("output", f"writing DEM/FEM outputs of '{name}'"):
+        summary["files"] += demfem_run.write_demfem_outputs(setup, hist, out_dir,
+                                                            model.output.vtk,
+                                                            model.output.figures)

@@ -183,7 +183,7 @@ def _gather(i, ptr, ids, sgn, f, mi, mj):
 
 
 @njit(parallel=True, cache=True)
-def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
+def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, f_add,
               bptr, bid, bsgn, bf, bmi, bmj, cptr, cid, csgn, cf, cmi, cmj,
               walls, wall_ft, kn_w, kt_w, mu_w, alpha, dt, x_build,
               out_fres, out_work, out_drift):
@@ -194,6 +194,7 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
     fix : [n, 3] int8, 1 where x, y or the rotation is prescribed (velocity ``vpres``
         [n, 3]: vx, vy, omega)
     f_ext, m_ext : external force [n, 2] and moment [n], multiplied by ``scale``
+    f_add : [n, 2] further forces, not scaled (constraint forces of an overlap)
     bptr, bid, bsgn : CSR incidence of particles in bonds (sign +1 for the bond's first
         particle, -1 for its second); ``bf`` [b, 2], ``bmi``, ``bmj`` bond forces on the
         first particle and moments; likewise ``c*`` for unbonded pairs
@@ -201,15 +202,15 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
         n into the domain; ``wall_ft`` [n, w] their tangential spring forces
     alpha : Cundall local damping coefficient
     x_build : [n, 2] displacement at the last neighbour-list build
-    out_fres : [n] magnitude of the unbalanced force (free degrees of freedom)
+    out_fres : [n, 2] the unbalanced force (zero on prescribed degrees of freedom)
     out_work : [n] accumulated work of the external forces
     out_drift : [n] distance moved since the last neighbour-list build
     """
     n = x0.shape[0]
     nw = walls.shape[0]
     for i in prange(n):
-        fx = scale * f_ext[i, 0]
-        fy = scale * f_ext[i, 1]
+        fx = scale * f_ext[i, 0] + f_add[i, 0]
+        fy = scale * f_ext[i, 1] + f_add[i, 1]
         mz = scale * m_ext[i]
         gx, gy, gm = _gather(i, bptr, bid, bsgn, bf, bmi, bmj)
         hx, hy, hm = _gather(i, cptr, cid, csgn, cf, cmi, cmj)
@@ -233,12 +234,8 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale,
                 mz -= r[i] * f_t
             else:
                 wall_ft[i, w] = 0.0
-        res = 0.0
-        if fix[i, 0] == 0:
-            res += fx * fx
-        if fix[i, 1] == 0:
-            res += fy * fy
-        out_fres[i] = np.sqrt(res)
+        out_fres[i, 0] = fx if fix[i, 0] == 0 else 0.0
+        out_fres[i, 1] = fy if fix[i, 1] == 0 else 0.0
         if alpha > 0.0:
             fx -= alpha * abs(fx) * np.sign(v[i, 0])
             fy -= alpha * abs(fy) * np.sign(v[i, 1])

@@ -45,27 +45,23 @@ def ramp_and_hold(sim: Simulation, ramp: float, total: float, interval: int = 20
                   prescribed: tuple[np.ndarray, np.ndarray] | None = None) -> History:
     """Scale the external forces linearly from 0 to 1 over ``ramp`` s, hold to ``total`` s.
 
-    Times count from the current time of ``sim``.  ``prescribed = (mask [n, 2] bool,
-    target [n, 2])`` moves those degrees of freedom from where they are by ``target`` at
-    a constant velocity over the ramp, then holds them.  Returns the diagnostics recorded
-    every ``interval`` steps; ``progress`` is called with each record.
+    Times count from the current time of ``sim``.  ``prescribed`` (for a
+    :class:`Simulation`: ``(mask [n, 2] bool, target [n, 2])``) moves those degrees of
+    freedom from where they are by ``target`` at a constant velocity over the ramp, then
+    holds them (``sim.prescribe``, ``sim.hold``).  ``sim`` is a :class:`Simulation` or any
+    object with the same ``step``, ``dt``, ``time``, ``steps``, ``diagnostics``,
+    ``total_energy``, ``prescribe`` and ``hold`` (the DEM/FEM subdomain).  Returns the
+    diagnostics recorded every ``interval`` steps; ``progress`` is called with each record.
     """
     if not (ramp >= 0 and total > 0 and total >= ramp):
         raise ModelError(f"need 0 <= ramp <= total, total > 0 (got ramp={ramp}, total={total})")
     t0 = sim.time
     hist = History()
-    e0 = sim.discs.kinetic_energy() + sim.strain_energy()
+    e0 = sim.total_energy()
     n_ramp = int(np.ceil(ramp / sim.dt - 1e-9))
     n_total = max(int(np.ceil(total / sim.dt - 1e-9)), n_ramp)
-    d = sim.discs
     if prescribed is not None:
-        mask, target = prescribed
-        d.fix[:, :2] |= mask.astype(np.int8)
-        if n_ramp == 0:
-            d.u[mask] += target[mask]
-            d.vpres[:, :2][mask] = 0.0
-        else:
-            d.vpres[:, :2][mask] = (target / (n_ramp * sim.dt))[mask]
+        sim.prescribe(prescribed, n_ramp * sim.dt)
 
     def scale(t: float) -> float:
         return 1.0 if n_ramp == 0 else min(max((t - t0) / (n_ramp * sim.dt), 0.0), 1.0)
@@ -77,7 +73,7 @@ def ramp_and_hold(sim: Simulation, ramp: float, total: float, interval: int = 20
         sim.step(k, load=scale)
         done += k
         if done == n_ramp and prescribed is not None:
-            d.vpres[:, :2][prescribed[0]] = 0.0
+            sim.hold()
         diag = sim.diagnostics()
         diag["load_scale"] = scale(sim.time)
         hist.rows.append(diag)
@@ -101,7 +97,7 @@ def run_to_equilibrium(sim: Simulation, ratio: float = 1e-5, kinetic: float | No
     if not ratio > 0:
         raise ModelError(f"equilibrium ratio must be positive (got {ratio})")
     hist = History()
-    e0 = sim.discs.kinetic_energy() + sim.strain_energy()
+    e0 = sim.total_energy()
     done = 0
     while True:
         sim.step(interval, load=load)

@@ -103,7 +103,8 @@ class Simulation:
         self._cptr_first = np.zeros(n + 1, dtype=np.int64)
         self.rebuilds = 0
         self._rebuild()
-        self.fres = np.zeros(n)
+        self.fvec = np.zeros((n, 2))
+        self.f_add = np.zeros((n, 2))
         self.work = np.zeros(n)
         self._drift = np.zeros(n)
         self.dt_crit = self.critical_time_step()
@@ -203,11 +204,12 @@ class Simulation:
                               law.kn, law.kt, self._cft, law.friction, xi, xi, self.dt,
                               self._cf, self._cmi, self._cmj)
             K.integrate(d.x0, d.u, d.v, d.theta, d.omega, d.radius, d.mass, d.inertia, d.fix,
-                        d.vpres, d.f_ext, d.m_ext, float(scale_of(self.time)), self._bptr,
+                        d.vpres, d.f_ext, d.m_ext, float(scale_of(self.time)), self.f_add,
+                        self._bptr,
                         self._bid, self._bsgn, self._bf, self._bmi, self._bmj, self._cptr,
                         self._cid, self._csgn, self._cf, self._cmi, self._cmj, self._wall_arr,
                         self._wall_ft, law.kn, law.kt, law.friction, alpha, self.dt,
-                        self._x_build, self.fres, self.work, self._drift)
+                        self._x_build, self.fvec, self.work, self._drift)
             self.time += self.dt
             self.steps += 1
             if self.walls:
@@ -222,6 +224,30 @@ class Simulation:
                 self._rebuild()
             if (k + 1) % check_every == 0 or k == n - 1:
                 self._check_finite()
+
+    def prescribe(self, prescribed: tuple[np.ndarray, np.ndarray], duration: float) -> None:
+        """Move the degrees of freedom ``mask`` [n, 2] by ``target`` [n, 2] from where they
+        are, at a constant velocity over ``duration`` s (at once if 0); :meth:`hold` stops
+        them."""
+        mask, target = prescribed
+        d = self.discs
+        d.fix[:, :2] |= mask.astype(np.int8)
+        self._moving = mask.copy()
+        if duration <= 0:
+            d.u[mask] += target[mask]
+            d.vpres[:, :2][mask] = 0.0
+        else:
+            d.vpres[:, :2][mask] = (target / duration)[mask]
+
+    def hold(self) -> None:
+        """Stop the motion started by :meth:`prescribe` (the degrees of freedom stay fixed)."""
+        mask = getattr(self, "_moving", None)
+        if mask is not None:
+            self.discs.vpres[:, :2][mask] = 0.0
+
+    def total_energy(self) -> float:
+        """Kinetic plus strain energy, J."""
+        return self.discs.kinetic_energy() + self.strain_energy()
 
     def _check_finite(self):
         d = self.discs
@@ -240,6 +266,11 @@ class Simulation:
         return float(K.strain_energy(d.x0, d.u, d.v, d.omega, d.radius, b.i, b.j, b.kn, b.kt,
                                      b.d0, b.ft, b.state, self._ci, self._cj, self.law.kn,
                                      self.law.kt, self._cft, self.law.friction, self.dt))
+
+    @property
+    def fres(self) -> np.ndarray:
+        """Magnitude of the unbalanced force on each particle [n] (free components)."""
+        return np.hypot(self.fvec[:, 0], self.fvec[:, 1])
 
     def unbalanced_ratio(self) -> float:
         """Mean unbalanced force over free particles / mean contact force magnitude."""

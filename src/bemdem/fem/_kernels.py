@@ -18,15 +18,34 @@ def element_forces(Ke, conn, u, out):
 
 
 @njit(parallel=True, cache=True)
-def step(u, v, mass, fix, vpres, f_ext, scale, f_int, alpha, dt):
+def gather_nodal(fe, ptr, slot, out):
+    """Nodal sums of the element forces ``fe`` [e, 2 nen] through the CSR ``ptr``/``slot``
+    of node -> ``e * nen + a`` (no write conflicts, so parallel over nodes)."""
+    nen = fe.shape[1] // 2
+    for i in prange(out.shape[0]):
+        fx = 0.0
+        fy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            s = slot[k]
+            e = s // nen
+            a = s - e * nen
+            fx += fe[e, 2 * a]
+            fy += fe[e, 2 * a + 1]
+        out[i, 0] = fx
+        out[i, 1] = fy
+
+
+@njit(parallel=True, cache=True)
+def step(u, v, mass, fix, vpres, f_ext, scale, f_int, f_add, alpha, dt):
     """Central differences (paper eq. 23 with eqs. 8-9): ``v += (f_ext - f_int) / m dt``,
-    ``u += v dt``, Cundall local damping ``alpha`` per degree of freedom."""
+    ``u += v dt``, Cundall local damping ``alpha`` per degree of freedom; ``f_add`` are
+    unscaled further forces (overlap constraints)."""
     for i in prange(u.shape[0]):
         for c in range(2):
             if fix[i, c]:
                 v[i, c] = vpres[i, c]
             else:
-                f = scale * f_ext[i, c] - f_int[i, c]
+                f = scale * f_ext[i, c] - f_int[i, c] + f_add[i, c]
                 if alpha > 0.0:
                     f -= alpha * abs(f) * np.sign(v[i, c])
                 v[i, c] += f / mass[i] * dt

@@ -19,7 +19,7 @@ from bemdem.errors import ModelError, SolverError
 from bemdem.fem import _kernels as K
 from bemdem.fem.mesh import FemMesh
 
-__all__ = ["FemModel", "d_matrix"]
+__all__ = ["FemModel", "d_matrix", "gauss_points"]
 
 _GP = np.array([-1.0, 1.0]) / np.sqrt(3.0)
 
@@ -58,6 +58,30 @@ def _b_matrices(mesh: FemMesh, points) -> tuple[np.ndarray, np.ndarray]:
     return B, detJ
 
 
+def gauss_points(mesh: FemMesh, local) -> np.ndarray:
+    """Physical coordinates [e, g, 2] of the local points [(xi, eta), ...] (quad4: the
+    bilinear map; tri3: area coordinates (L2, L3) = (xi, eta))."""
+    xe = mesh.nodes[mesh.elements]
+    pts = np.asarray(local, float)
+    xi, eta = pts[:, 0], pts[:, 1]
+    if mesh.kind == "quad4":
+        N = 0.25 * np.stack([(1 - xi) * (1 - eta), (1 + xi) * (1 - eta),
+                             (1 + xi) * (1 + eta), (1 - xi) * (1 + eta)], axis=1)
+    else:
+        N = np.stack([1 - xi - eta, xi, eta], axis=1)
+    return np.einsum("ga,eaj->egj", N, xe)
+
+
+def _node_slots(conn: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSR of node -> (element, local node) slots ``e * nen + a``, for a gather without
+    write conflicts."""
+    flat = conn.ravel()
+    order = np.argsort(flat, kind="stable")
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(ptr, flat + 1, 1)
+    return np.cumsum(ptr), order.astype(np.int64)
+
+
 class FemModel:
     """Plane elastic explicit FEM on ``mesh``.
 
@@ -66,11 +90,16 @@ class FemModel:
     u, v : [n, 2] displacements and half-step velocities; f_ext : [n, 2] external forces
     fix : [n, 2] bool prescribed components, following ``vpres`` [n, 2]
     mass : [n] lumped nodal masses; dt_crit : critical step (Gershgorin bound on M^-1 K)
+    f_add : [n, 2] further forces (not scaled by the load factor), e.g. overlap constraints
+    weight : optional callable ``w(points [m, 2]) -> [m]`` in [0, 1], the bridging-domain
+        weight ``1 - alpha`` of the FEM zone (Xiao & Belytschko 2004): the stiffness
+        integrand is multiplied by ``w`` at every Gauss point and the element mass by the
+        mean of ``w`` over its Gauss points
     """
 
     def __init__(self, mesh: FemMesh, material: Elastic, density: float,
                  thickness: float = 1.0, damping: float = 0.0, dt: float | None = None,
-                 safety: float = 0.8):
+                 safety: float = 0.8, weight=None):
         if not density > 0:
             raise ModelError(f"density must be positive (got {density})")
         areas = mesh.areas()
@@ -80,12 +109,22 @@ class FemModel:
                              f"degenerate); {bad.size} element(s)")
         self.mesh, self.material, self.thickness = mesh, material, float(thickness)
         self.D = d_matrix(material)
-        self.Ke = self._stiffness()
+        gauss = self._gauss()
+        gw = np.ones(gauss_points(mesh, gauss).shape[:2])
+        if weight is not None:
+            gp = gauss_points(mesh, gauss)
+            gw = np.asarray(weight(gp.reshape(-1, 2)), float).reshape(gp.shape[:2])
+        self.gauss_weight = gw
+        self.Ke = self._stiffness(gauss, gw)
         n = mesh.nodes.shape[0]
         nen = mesh.elements.shape[1]
         self.mass = np.zeros(n)
         np.add.at(self.mass, mesh.elements.ravel(),
-                  np.repeat(density * self.thickness * areas / nen, nen))
+                  np.repeat(density * self.thickness * areas * gw.mean(axis=1) / nen, nen))
+        light = np.flatnonzero(~(self.mass > 0))
+        if light.size:
+            raise ModelError(f"FEM node {int(light[0])} at {mesh.nodes[light[0]].tolist()} has "
+                             f"no mass (all its elements have zero weight)")
         self.u = np.zeros((n, 2))
         self.v = np.zeros((n, 2))
         self.f_ext = np.zeros((n, 2))
@@ -93,6 +132,8 @@ class FemModel:
         self.vpres = np.zeros((n, 2))
         self.alpha = float(damping)
         self.f_int = np.zeros((n, 2))
+        self.f_add = np.zeros((n, 2))
+        self._ptr, self._slot = _node_slots(mesh.elements, n)
         self._fe = np.zeros((mesh.elements.shape[0], 2 * nen))
         self.dt_crit = self._critical_step()
         self.dt = safety * self.dt_crit if dt is None else float(dt)
@@ -101,11 +142,16 @@ class FemModel:
                              f"{self.dt_crit:.4g} s of the FEM zone")
         self.time = 0.0
 
-    def _stiffness(self) -> np.ndarray:
-        """``K_e = sum_g B^T D B det J w t`` for every element at once [e, 2 nen, 2 nen]."""
-        gauss = [(a, b) for a in _GP for b in _GP]  # weights 1 (quad4); tri3: one point
+    def _gauss(self):
+        if self.mesh.kind == "quad4":
+            return [(a, b) for a in _GP for b in _GP]  # 2 x 2, weights 1
+        return [(1.0 / 3.0, 1.0 / 3.0)]  # tri3: one point at the centroid
+
+    def _stiffness(self, gauss, gw) -> np.ndarray:
+        """``K_e = sum_g w_g B^T D B det J t`` for every element at once [e, 2 nen, 2 nen]
+        (``w_g`` the bridging weight at the Gauss point, 1 without an overlap)."""
         B, detJ = _b_matrices(self.mesh, gauss)
-        return np.einsum("egki,kl,eglj,eg->eij", B, self.D, B, detJ) * self.thickness
+        return np.einsum("egki,kl,eglj,eg->eij", B, self.D, B, detJ * gw) * self.thickness
 
     def _critical_step(self) -> float:
         m = self.mesh
@@ -119,11 +165,18 @@ class FemModel:
     def internal_forces(self, u: np.ndarray | None = None) -> np.ndarray:
         """Assembled ``F_int = K u`` [n, 2]."""
         u = self.u if u is None else np.ascontiguousarray(u, float)
+        f = np.empty_like(u)
         K.element_forces(self.Ke, self.mesh.elements, u, self._fe)
-        f = np.zeros_like(u)
-        nen = self.mesh.elements.shape[1]
-        np.add.at(f, self.mesh.elements.ravel(), self._fe.reshape(-1, nen, 2).reshape(-1, 2))
+        K.gather_nodal(self._fe, self._ptr, self._slot, f)
         return f
+
+    def strain_energy(self) -> float:
+        """``u . K u / 2``, J."""
+        return 0.5 * float(np.sum(self.internal_forces() * self.u))
+
+    def kinetic_energy(self) -> float:
+        """``sum m |v|^2 / 2`` at the half-step velocities, J."""
+        return 0.5 * float(np.sum(self.mass[:, None] * self.v**2))
 
     def stresses(self) -> np.ndarray:
         """Element stresses [e, 3] (xx, yy, xy) at the element centres."""
@@ -134,9 +187,10 @@ class FemModel:
     def step(self, n: int = 1, scale: float = 1.0) -> None:
         """Advance ``n`` central-difference steps; non-finite results stop with a message."""
         for _ in range(n):
-            self.f_int = self.internal_forces()
+            K.element_forces(self.Ke, self.mesh.elements, self.u, self._fe)
+            K.gather_nodal(self._fe, self._ptr, self._slot, self.f_int)
             K.step(self.u, self.v, self.mass, self.fix, self.vpres, self.f_ext, scale,
-                   self.f_int, self.alpha, self.dt)
+                   self.f_int, self.f_add, self.alpha, self.dt)
             self.time += self.dt
         if not np.all(np.isfinite(self.u)):
             node = int(np.flatnonzero(~np.isfinite(self.u).all(axis=1))[0])

@@ -86,12 +86,21 @@ def build_regions(model: Model) -> dict[str, BemRegion]:
             for name, sub in model.subdomains.items() if sub.type == "bem"}
 
 
-def build_dems(model: Model) -> dict:
-    """Every DEM subdomain, packed, bonded and calibrated, by name."""
-    from bemdem.model.build_dem import build_dem
+def build_dems(model: Model, divisions: dict | None = None) -> dict:
+    """Every DEM and DEM/FEM subdomain, packed, bonded and calibrated, by name.
 
-    return {name: build_dem(model, name)
-            for name, sub in model.subdomains.items() if sub.type == "dem"}
+    ``divisions``: subdomain -> {edge name: element edges} for the FEM zones' interfaces.
+    """
+    from bemdem.model.build_dem import build_dem
+    from bemdem.model.build_demfem import build_demfem
+
+    out = {}
+    for name, sub in model.subdomains.items():
+        if sub.type == "dem":
+            out[name] = build_dem(model, name)
+        elif sub.type == "dem_fem":
+            out[name] = build_demfem(model, name, (divisions or {}).get(name))
+    return out
 
 
 def locate_probes(model: Model, regions: dict[str, BemRegion],
@@ -119,7 +128,9 @@ def locate_probes(model: Model, regions: dict[str, BemRegion],
             from bemdem.model.build_dem import dem_contains
 
             for dname, setup in dems.items():
-                codes[dname] = np.where(dem_contains(setup, pts), INSIDE, OUTSIDE)
+                inside = (setup.contains(pts) if hasattr(setup, "contains")
+                          else dem_contains(setup, pts))
+                codes[dname] = np.where(inside, INSIDE, OUTSIDE)
         for j, p in enumerate(pts):
             holders = [rn for rn, c in codes.items() if c[j] != OUTSIDE]
             inside = [rn for rn in holders if codes[rn][j] == INSIDE]
@@ -161,6 +172,9 @@ def check_model(model: Model) -> list[str]:
         )
         notes += [f"subdomain '{name}': {n}" for n in m.notes]
     for name, setup in dems.items():
+        if hasattr(setup, "mesh"):
+            notes.append(f"subdomain '{name}': FEM zone of {len(setup.mesh.elements)} "
+                         f"{setup.mesh.kind} elements, {len(setup.system.tied)} discs tied")
         notes.append(
             f"subdomain '{name}': {setup.sim.discs.n} discs, {setup.sim.bonds.n} bonds, "
             f"dt = {setup.sim.dt:.3g} s (critical {setup.sim.dt_crit:.3g} s), "

@@ -26,9 +26,10 @@ from bemdem.dem.packing import (
 from bemdem.dem.simulation import Damping, Simulation
 from bemdem.dem.state import Discs
 from bemdem.errors import ModelError
-from bemdem.model.schema import DemSubdomain, Model
+from bemdem.model.schema import BondSpec, DemRegionSpec, DemSubdomain, Model, PackingSpec
 
-__all__ = ["DemSetup", "build_dem", "dem_contains"]
+__all__ = ["DemSetup", "build_dem", "dem_contains", "edge_particles", "pack_and_bond",
+           "region_edges"]
 
 
 @dataclass
@@ -59,10 +60,9 @@ class DemSetup:
     area_per_particle: float = 0.0
 
 
-def _region(spec: DemSubdomain, label: str) -> tuple[Region2D, list[tuple]]:
+def region_edges(r: DemRegionSpec, label: str) -> tuple[Region2D, list[tuple]]:
     """Region and its named edges: ("segment", a, b, outward normal, name) or
     ("circle", center, radius, +1 outward / -1 inward normal, name)."""
-    r = spec.region
     names = r.edge_names()
     try:
         if r.annulus is not None:
@@ -77,7 +77,7 @@ def _region(spec: DemSubdomain, label: str) -> tuple[Region2D, list[tuple]]:
         holes = tuple(np.asarray(h, float) for h in r.holes)
         reg = Region2D(outer, holes)
     except ModelError as exc:
-        raise ModelError(f"{label}.region: {exc}") from None
+        raise ModelError(f"{label}: {exc}") from None
     edges = []
     for ring, ring_names, is_hole in [(outer, names[: len(outer)], False)] + [
         (h, ["hole"] * len(h), True) for h in holes
@@ -113,7 +113,7 @@ def _layer(gap: np.ndarray, proj: np.ndarray, rmax: float) -> np.ndarray:
     return near[keep]
 
 
-def _edge_particles(edge, pos, radii, rmax):
+def edge_particles(edge, pos, radii, rmax):
     """Ids of the discs next to the edge, their tributary lengths and outward normals."""
     if edge[0] == "segment":
         _, a, b, nrm, _ = edge
@@ -151,15 +151,13 @@ def _edge_particles(edge, pos, radii, rmax):
     return ids, hi - lo, normals
 
 
-def build_dem(model: Model, name: str) -> DemSetup:
-    """Pack, bond and calibrate subdomain ``name`` and apply its conditions."""
-    spec: DemSubdomain = model.subdomains[name]
-    label = f"subdomains.{name}"
-    mat = model.materials[spec.material]
-    if mat.density is None:
-        raise ModelError(f"materials.{spec.material}.density: a DEM subdomain needs a density")
-    region, edges = _region(spec, label)
-    pk_spec = spec.packing
+def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: PackingSpec,
+                  bs: BondSpec, label: str):
+    """Packing, calibration (``kn: auto``), bonds, contact law and the lattice cell area.
+
+    Returns ``(packing, calibration | None, bonds, law, cell_area)``.
+    """
+    mat = model.materials[material]
     try:
         if pk_spec.kind == "square":
             pk = square_lattice(region, float(pk_spec.radius))
@@ -171,7 +169,6 @@ def build_dem(model: Model, name: str) -> DemSetup:
     except ModelError as exc:
         raise ModelError(f"{label}.packing: {exc}") from None
     t = float(model.thickness)
-    bs = spec.bonds
     cal = None
     kn, kt = bs.kn, bs.kt
     if kn == "auto" or kt == "auto":
@@ -185,8 +182,7 @@ def build_dem(model: Model, name: str) -> DemSetup:
         kn = cal.kn if kn == "auto" else float(kn)
         kt = cal.kt if kt == "auto" else float(kt)
     r = pk.radii
-    rmin, rmax = float(r.min()), float(r.max())
-    tol = float(bs.tolerance) if bs.tolerance is not None else 0.05 * rmin
+    tol = float(bs.tolerance) if bs.tolerance is not None else 0.05 * float(r.min())
     bonds = Bonds.from_packing(pk.positions, r, kn, kt, tol)
     area = 2 * np.mean(r) * t  # bond cross-section 2 r t
     law = ContactLaw(
@@ -195,6 +191,29 @@ def build_dem(model: Model, name: str) -> DemSetup:
         shear_strength=np.inf if bs.shear_strength is None else bs.shear_strength * area,
         friction=float(bs.friction),
     )
+    if pk_spec.kind == "hexagonal":
+        cell = 2 * np.sqrt(3) * float(pk_spec.radius) ** 2
+    elif pk_spec.kind == "square":
+        cell = 4 * float(pk_spec.radius) ** 2
+    else:
+        cell = region.area() / len(pk)
+    return pk, cal, bonds, law, cell
+
+
+def build_dem(model: Model, name: str) -> DemSetup:
+    """Pack, bond and calibrate subdomain ``name`` and apply its conditions."""
+    spec: DemSubdomain = model.subdomains[name]
+    label = f"subdomains.{name}"
+    mat = model.materials[spec.material]
+    if mat.density is None:
+        raise ModelError(f"materials.{spec.material}.density: a DEM subdomain needs a density")
+    region, edges = region_edges(spec.region, f"{label}.region")
+    pk_spec = spec.packing
+    pk, cal, bonds, law, cell = pack_and_bond(model, spec.material, region, pk_spec,
+                                              spec.bonds, label)
+    t = float(model.thickness)
+    r = pk.radii
+    rmax = float(r.max())
     discs = Discs.from_packing(pk.positions, r, float(mat.density), t)
     n = discs.n
     mask = np.zeros((n, 2), bool)
@@ -204,7 +223,7 @@ def build_dem(model: Model, name: str) -> DemSetup:
         by_edge.setdefault(e[-1], []).append(e)
     edge_ids = {}
     for nm, es in by_edge.items():
-        parts = [_edge_particles(e, pk.positions, r, rmax) for e in es]
+        parts = [edge_particles(e, pk.positions, r, rmax) for e in es]
         edge_ids[nm] = np.unique(np.concatenate([p[0] for p in parts]))
     for c in spec.conditions:
         if c.displacement is None:
@@ -220,7 +239,7 @@ def build_dem(model: Model, name: str) -> DemSetup:
         if c.displacement is not None and c.traction is None and c.pressure is None:
             continue
         for e in by_edge[c.on]:
-            ids, trib, nrm = _edge_particles(e, pk.positions, r, rmax)
+            ids, trib, nrm = edge_particles(e, pk.positions, r, rmax)
             if c.traction is not None:
                 f = np.outer(trib * t, np.asarray(c.traction, float))
             else:
@@ -232,12 +251,6 @@ def build_dem(model: Model, name: str) -> DemSetup:
     sim = Simulation(discs, bonds, law, damping, dt=dt, safety=float(spec.time_step.safety),
                      skin=0.1 * float(np.mean(r)))
     coord = mean_coordination(n, np.column_stack([bonds.i, bonds.j]))
-    if pk_spec.kind == "hexagonal":
-        cell = 2 * np.sqrt(3) * float(pk_spec.radius) ** 2
-    elif pk_spec.kind == "square":
-        cell = 4 * float(pk_spec.radius) ** 2
-    else:
-        cell = region.area() / n
     return DemSetup(name, spec, region, pk, sim, cal, (mask, target), edge_ids, coord, cell)
 
 

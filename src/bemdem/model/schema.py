@@ -39,6 +39,7 @@ __all__ = [
     "Curve",
     "Condition",
     "BemSubdomain",
+    "DemFemSubdomain",
     "Subdomain",
     "Interface",
     "Probe",
@@ -582,8 +583,96 @@ class DemSubdomain(_Strict):
         return set(self.region.edge_names())
 
 
+class DemPartSpec(_Strict):
+    """The particles of a ``dem_fem`` subdomain."""
+
+    region: DemRegionSpec = Field(description="The region the discs fill.")
+    packing: PackingSpec = Field(default_factory=PackingSpec, description="Packing.")
+    bonds: BondSpec = Field(default_factory=BondSpec, description="Bonds.")
+    damping: DampingSpec = Field(default_factory=DampingSpec, description="Damping.")
+
+
+class FemPartSpec(_Strict):
+    """The FEM zone of a ``dem_fem`` subdomain: a polygon (structured for a convex
+    quadrilateral), an annulus, or a mesh file read by meshio."""
+
+    boundary: DemRegionSpec | None = Field(default=None, description="Polygon or annulus.")
+    mesh: str | None = Field(default=None, description="Mesh file (meshio) instead.")
+    element: Literal["quad4", "tri3"] = Field(default="quad4", description="Element kind.")
+    size: Number | None = Field(default=None, gt=0, description="Element size, m.")
+    edges: dict[str, list[Point]] = Field(
+        default_factory=dict,
+        description="Mesh file: edge name -> the two end points [a, b] of a straight edge.")
+
+    @model_validator(mode="after")
+    def _check(self) -> FemPartSpec:
+        problems: list[InitErrorDetails] = []
+        if (self.boundary is None) == (self.mesh is None):
+            problems.append(_problem((), "give exactly one of `boundary` and `mesh`", None))
+        elif self.boundary is not None and self.size is None:
+            problems.append(_problem(("size",), "a meshed boundary needs an element `size`",
+                                     None))
+        for name, pts in self.edges.items():
+            if len(pts) != 2:
+                problems.append(_problem(("edges", name), "needs its two end points", pts))
+        _raise_problems("FemPartSpec", problems)
+        return self
+
+    def edge_names(self) -> list[str]:
+        if self.boundary is not None:
+            return self.boundary.edge_names()
+        return list(self.edges)
+
+
+class OverlapSpec(_Strict):
+    """How the particles are tied to the FEM zone where both exist (bridging domain)."""
+
+    weighting: Literal["linear", "smooth", "none"] = Field(
+        default="linear", description="DEM weight alpha across the overlap (none: unweighted).")
+    constraint: Literal["lagrange", "penalty"] = Field(
+        default="lagrange", description="Tie by velocity-level multipliers or a penalty.")
+    penalty: Number = Field(default=1.0, gt=0, description="Penalty, in bond stiffnesses.")
+
+
+class DemFemSubdomain(_Strict):
+    """Bonded discs with an overlapping explicit FEM zone, one subdomain (paper 4.2)."""
+
+    type: Literal["dem_fem"] = Field(description="Subdomain type.")
+    material: str = Field(description="Key of `materials` (both parts; density needed).")
+    fem: FemPartSpec = Field(description="The FEM zone.")
+    dem: DemPartSpec = Field(description="The particles.")
+    overlap: OverlapSpec = Field(default_factory=OverlapSpec, description="The tie.")
+    quasi_static: QuasiStaticSpec = Field(
+        default_factory=QuasiStaticSpec, description="Load protocol."
+    )
+    time_step: TimeStepSpec = Field(default_factory=TimeStepSpec, description="Time step.")
+    conditions: list[Condition] = Field(
+        default_factory=list,
+        description="Per edge name (of either part): displacement (FE nodes on the edge, and "
+        "the disc layer next to it, anchored at the edge), traction or pressure (nodal forces "
+        "and disc forces by tributary length, shared by the bridging weights).",
+    )
+    snapshots: int = Field(default=1, ge=1, description="VTK snapshots over the run.")
+
+    @model_validator(mode="after")
+    def _check(self) -> DemFemSubdomain:
+        names = self.edge_names()
+        problems = [
+            _problem(("conditions", k, "on"),
+                     f"neither mesh has an edge named {c.on!r}; edge names: "
+                     f"{_join(sorted(names))}", c.on)
+            for k, c in enumerate(self.conditions) if c.on not in names
+        ]
+        _raise_problems("DemFemSubdomain", problems)
+        return self
+
+    def edge_names(self) -> set[str]:
+        return set(self.fem.edge_names()) | set(self.dem.region.edge_names())
+
+
 #: A subdomain, discriminated by ``type``.
-Subdomain = Annotated[Union[BemSubdomain, DemSubdomain], Field(discriminator="type")]  # noqa: UP007
+Subdomain = Annotated[Union[BemSubdomain, DemSubdomain, DemFemSubdomain],  # noqa: UP007
+                      Field(discriminator="type")]
 
 
 class Interface(_Strict):

@@ -1,0 +1,61 @@
+"""Assembly of a DEM/FEM system from its parts: weights, tie, time step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bemdem.dem.bonds import Bonds, ContactLaw
+from bemdem.dem.simulation import Damping, Simulation
+from bemdem.dem.state import Discs
+from bemdem.demfem.overlap import Bridging, tie_operator
+from bemdem.demfem.system import DemFemSystem
+from bemdem.elastic import Elastic
+from bemdem.errors import ModelError
+from bemdem.fem.explicit import FemModel
+from bemdem.fem.mesh import FemMesh
+
+__all__ = ["weighted_system"]
+
+
+def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Damping,
+                    mesh: FemMesh, material: Elastic, density: float, bridging: Bridging,
+                    constraint: str = "penalty", penalty: float = 1.0,
+                    dt: float | None = None, safety: float = 0.8,
+                    untied: np.ndarray | None = None) -> DemFemSystem:
+    """Weight the two models by the bridging weights and tie them.
+
+    Particle masses and inertias are multiplied by ``alpha`` at their centres, bond
+    stiffnesses by ``alpha`` at the bond's midpoint, the FEM zone's stiffness integrand
+    and masses by ``1 - alpha`` (Xiao & Belytschko 2004).  Particles whose centre lies in
+    the FEM zone are tied to it (except those flagged ``untied``, e.g. fixed anchors).
+    The FEM zone takes the DEM's local damping.
+    """
+    x = discs.x0
+    a_p = bridging.alpha(x)
+    bad = np.flatnonzero(~(a_p > 0))
+    if bad.size:
+        raise ModelError(f"particle {int(bad[0])} at {x[bad[0]].tolist()} has zero weight "
+                         "(its centre is at the end of the DEM region inside the FEM zone)")
+    discs.mass = discs.mass * a_p
+    discs.inertia = discs.inertia * a_p
+    a_b = np.ones(bonds.n)
+    if bonds.n:
+        mid = 0.5 * (x[bonds.i] + x[bonds.j])
+        a_b = bridging.alpha(mid)
+        bonds.kn = np.ascontiguousarray(bonds.kn * a_b)
+        bonds.kt = np.ascontiguousarray(bonds.kt * a_b)
+    tie_me = bridging.in_fem(x)
+    if untied is not None:
+        tie_me &= ~untied
+    tied = np.flatnonzero(tie_me)
+    if tied.size == 0:
+        raise ModelError("no particle centre lies in the overlap of the DEM region and the "
+                         "FEM zone; widen the overlap to a few particle diameters")
+    tie = tie_operator(mesh, x[tied])
+    local = damping.coefficient if damping.kind == "local" else 0.0
+    fem = FemModel(mesh, material, density, discs.thickness, damping=local,
+                   weight=bridging.fem_weight)
+    sim = Simulation(discs, bonds, law, damping, skin=0.1 * float(np.mean(discs.radius)))
+    system = DemFemSystem(sim, fem, tie, tied, a_p[tied], constraint, penalty, dt, safety)
+    system.bond_alpha = a_b
+    return system

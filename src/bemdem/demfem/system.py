@@ -1,0 +1,275 @@
+"""One explicit system of bonded discs and an overlapping FEM zone (paper section 4.2).
+
+The DEM (paper eqs. 7-12) and the FEM zone (eq. 23) advance together with one time step
+by central differences.  Particles whose centre lies in the FEM zone are tied to it,
+``u_p = sum_I N_I(x_p) u_I``, by
+
+- a penalty, ``f_p = -k_p g_p`` and ``f_I = sum_p N_I(x_p) k_p g_p`` with the gap
+  ``g_p = u_p - sum_I N_I u_I`` (forces equal and opposite: momentum is kept), the
+  stiffness ``k_p = kappa k_n 4 alpha_p (1 - alpha_p)`` vanishing where either model's
+  weighted mass does so that it cannot make the scheme unstable (checked below); or
+- Lagrange multipliers at the velocity level: after the trial update the impulses
+  ``mu = A^-1 (v_p - N v_F)``, ``A = M_p^-1 + N M_F^-1 N^T`` (one sparse factorisation
+  per pattern of fixed degrees of freedom), bring the velocities back onto the tie
+  (the central-difference form of Xiao & Belytschko 2004, eq. 30).
+
+Masses and stiffnesses are weighted by ``alpha`` (DEM) and ``1 - alpha`` (FEM), see
+:mod:`bemdem.demfem.overlap`; that is done when the two models are built.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from bemdem.dem.simulation import Simulation
+from bemdem.demfem import _kernels as K
+from bemdem.errors import ModelError, SolverError
+from bemdem.fem.explicit import FemModel
+
+__all__ = ["DemFemSystem"]
+
+
+class DemFemSystem:
+    """DEM and FEM advanced together, tied in their overlap.
+
+    Parameters
+    ----------
+    sim : the (weighted) DEM; fem : the (weighted) FEM zone
+    tie : [k, nodes] sparse ``N`` of the tied particles ``tied`` [k]
+    alpha_tied : [k] the DEM weight at the tied particles (for the penalty)
+    constraint : "penalty" or "lagrange"
+    penalty : kappa, the penalty stiffness in bond stiffnesses (lowered, with a note, if it
+        would cut the stable time step by more than 30 %)
+    dt : time step (default ``safety`` times the critical step of the coupled system)
+
+    Attributes
+    ----------
+    dt, dt_crit, time, steps; notes : list of adjustments made
+    base_p [n, 2], base_n [nodes, 2] : loads held at full value (not ramped)
+    """
+
+    def __init__(self, sim: Simulation, fem: FemModel, tie: sp.csr_matrix, tied: np.ndarray,
+                 alpha_tied: np.ndarray, constraint: str = "penalty", penalty: float = 1.0,
+                 dt: float | None = None, safety: float = 0.8):
+        if constraint not in ("penalty", "lagrange"):
+            raise ModelError(f"overlap.constraint must be penalty or lagrange "
+                             f"(got {constraint!r})")
+        if len(tied) == 0:
+            raise ModelError("no particle lies in the overlap of the DEM region and the FEM "
+                             "zone; make them overlap by a few particle diameters")
+        if not penalty > 0:
+            raise ModelError(f"overlap.penalty must be positive (got {penalty})")
+        self.sim, self.fem, self.constraint = sim, fem, constraint
+        self.tied = np.ascontiguousarray(tied, dtype=np.int64)
+        tie = sp.csr_matrix(tie)
+        self.N = tie
+        self._ptr, self._idx = tie.indptr.astype(np.int64), tie.indices.astype(np.int64)
+        self._val = tie.data.astype(np.float64)
+        self.notes: list[str] = []
+        self.base_p = np.zeros_like(sim.discs.u)
+        self.base_n = np.zeros_like(fem.u)
+        self._fc_p = np.zeros((len(self.tied), 2))
+        self._fc_n = np.zeros_like(fem.u)
+        dt0 = min(sim.dt_crit, fem.dt_crit)
+        self.k_pen = np.zeros(len(self.tied))
+        if constraint == "penalty":
+            kn = float(np.mean(sim.bonds.kn)) if sim.bonds.n else sim.law.kn
+            a = np.clip(alpha_tied, 0.0, 1.0)
+            shape = 4.0 * a * (1.0 - a)
+            kappa = float(penalty)
+            while True:
+                self.k_pen = kappa * kn * shape
+                dt_c = self._penalty_step(dt0)
+                if dt_c >= 0.7 * dt0 or kappa < 1e-6:
+                    break
+                kappa *= 0.5
+            if kappa != penalty:
+                self.notes.append(f"overlap penalty lowered from {penalty:g} to {kappa:g} bond "
+                                  f"stiffnesses to keep the time step within 30% of the "
+                                  f"uncoupled one ({dt_c:.4g} s vs {dt0:.4g} s)")
+            self.penalty = kappa
+            self.dt_crit = dt_c
+        else:
+            self.penalty = 0.0
+            self.dt_crit = dt0  # a tie only removes modes: the bound of the parts holds
+        if dt is None:
+            dt = safety * self.dt_crit
+        if not 0 < dt <= self.dt_crit:
+            raise ModelError(f"time step {dt:.4g} s is above the critical step "
+                             f"{self.dt_crit:.4g} s of the DEM/FEM system (DEM "
+                             f"{sim.dt_crit:.4g} s, FEM {fem.dt_crit:.4g} s)")
+        self.dt = float(dt)
+        sim.dt = fem.dt = self.dt
+        self._lu_key = None
+        self._last_scale = 0.0
+
+    # ------------------------------------------------------------------ set-up
+    def _penalty_step(self, dt0: float) -> float:
+        """Gershgorin: ``lambda_max <= max(lambda_DEM, lambda_FEM) + max_rows 2 k / m``
+        over the penalty springs' rows (a particle: ``2 k_p / m_p``; a node:
+        ``2 sum_p N_pI k_p / m_I``)."""
+        lam0 = (2.0 / dt0) ** 2
+        mp = self.sim.discs.mass[self.tied]
+        rows_n = np.asarray(self.N.T @ self.k_pen).ravel()
+        lam_pen = max(float((2 * self.k_pen / mp).max(initial=0)),
+                      float((2 * rows_n / self.fem.mass).max(initial=0)))
+        return 2.0 / np.sqrt(lam0 + lam_pen)
+
+    def _factor(self):
+        d, f = self.sim.discs, self.fem
+        key = (d.fix[self.tied, :2].tobytes(), f.fix.tobytes())
+        if key == self._lu_key:
+            return
+        self._inv_mp = np.where(d.fix[self.tied, :2] != 0, 0.0,
+                                1.0 / d.mass[self.tied, None])
+        self._inv_mn = np.where(f.fix, 0.0, 1.0 / f.mass[:, None])
+        self._lu = []
+        for c in range(2):
+            A = (sp.diags(self._inv_mp[:, c]) + self.N @ sp.diags(self._inv_mn[:, c])
+                 @ self.N.T).tocsc()
+            dead = np.asarray(A.diagonal() <= 0).ravel()
+            if np.any(dead):
+                A = A + sp.diags(dead.astype(float)).tocsc()
+            self._lu.append((splu(A), dead))
+        self._lu_key = key
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def time(self) -> float:
+        return self.sim.time
+
+    @property
+    def steps(self) -> int:
+        return self.sim.steps
+
+    def step(self, n: int = 1, load: float | Callable[[float], float] = 1.0) -> None:
+        """Advance ``n`` steps; ``load`` scales the ramped loads (``f_ext`` of both parts)."""
+        sim, fem, d = self.sim, self.fem, self.sim.discs
+        lagrange = self.constraint == "lagrange"
+        if lagrange:
+            self._factor()
+            gap = np.zeros((len(self.tied), 2))
+        for _ in range(n):
+            s = float(load(sim.time)) if callable(load) else float(load)
+            self._last_scale = s
+            if lagrange:
+                # the last step's tie forces as predictor: the parts then see the unbalanced
+                # force of the coupled system, so local damping vanishes at equilibrium
+                sim.f_add[:] = self.base_p
+                sim.f_add[self.tied] += self._fc_p
+                fem.f_add[:] = self.base_n + self._fc_n
+            else:
+                K.penalty_forces(d.u, self.tied, self._ptr, self._idx, self._val, fem.u,
+                                 self.k_pen, self.base_p, self.base_n, sim.f_add, fem.f_add)
+            sim.step(1, load=s, check_every=1 << 30)
+            fem.step(1, scale=s)
+            if lagrange:
+                K.tie_gaps(d.v, self.tied, self._ptr, self._idx, self._val, fem.v, gap)
+                mu = np.empty_like(gap)
+                for c in range(2):
+                    lu, dead = self._lu[c]
+                    rhs = np.where(dead, 0.0, gap[:, c])
+                    mu[:, c] = lu.solve(rhs)
+                K.apply_impulses(mu, self.tied, self._ptr, self._idx, self._val,
+                                 self._inv_mp, self._inv_mn, self.dt, d.v, d.u, fem.v, fem.u,
+                                 self._fc_p, self._fc_n)
+        sim._check_finite()
+        if not np.all(np.isfinite(fem.u)):
+            raise SolverError(f"the FEM zone diverged by t = {sim.time:.6g} s; the state "
+                              "reached is kept")
+
+    def prescribe(self, prescribed: dict, duration: float) -> None:
+        """Move degrees of freedom by a target over ``duration`` s, from where they are.
+
+        ``prescribed``: ``{"dem": (mask [n, 2], target [n, 2]), "fem": (mask [nodes, 2],
+        target [nodes, 2])}``, either part optional.
+        """
+        if prescribed.get("dem") is not None:
+            self.sim.prescribe(prescribed["dem"], duration)
+        fm = prescribed.get("fem")
+        self._moving_n = None
+        if fm is not None:
+            mask, target = fm
+            f = self.fem
+            f.fix |= mask
+            self._moving_n = mask.copy()
+            if duration <= 0:
+                f.u[mask] += target[mask]
+                f.vpres[mask] = 0.0
+            else:
+                f.vpres[mask] = (target / duration)[mask]
+
+    def hold(self) -> None:
+        self.sim.hold()
+        if getattr(self, "_moving_n", None) is not None:
+            self.fem.vpres[self._moving_n] = 0.0
+
+    # ------------------------------------------------------------------ diagnostics
+    def gaps(self) -> np.ndarray:
+        """Tie gaps ``u_p - N u`` of the tied particles [k, 2]."""
+        out = np.zeros((len(self.tied), 2))
+        K.tie_gaps(self.sim.discs.u, self.tied, self._ptr, self._idx, self._val, self.fem.u,
+                   out)
+        return out
+
+    def kinetic_energy(self) -> float:
+        return self.sim.discs.kinetic_energy() + self.fem.kinetic_energy()
+
+    def strain_energy(self) -> float:
+        """Bonds and contacts, FEM zone and penalty springs, J."""
+        e = self.sim.strain_energy() + self.fem.strain_energy()
+        if self.constraint == "penalty":
+            e += K.penalty_energy(self.sim.discs.u, self.tied, self._ptr, self._idx,
+                                  self._val, self.fem.u, self.k_pen)
+        return float(e)
+
+    def total_energy(self) -> float:
+        return self.kinetic_energy() + self.strain_energy()
+
+    def momentum(self) -> np.ndarray:
+        return self.sim.discs.momentum() + (self.fem.mass[:, None] * self.fem.v).sum(axis=0)
+
+    def residuals(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unbalanced forces of the coupled system at the last step: on the free particles
+        [n, 2] and on the FE nodes [nodes, 2] (a tied particle's share moved to the nodes
+        through ``N^T`` when the tie is a multiplier; zero on prescribed components)."""
+        fem, sim = self.fem, self.sim
+        r_n = self._last_scale * fem.f_ext - fem.f_int + fem.f_add
+        r_p = sim.fvec.copy()
+        if self.constraint == "lagrange":
+            r_n += np.asarray(self.N.T @ r_p[self.tied])
+            r_p[self.tied] = 0.0
+        r_n[fem.fix] = 0.0
+        return r_p, r_n
+
+    def unbalanced_ratio(self) -> float:
+        """Mean unbalanced force over particles and nodes / mean bond or contact force."""
+        r_p, r_n = self.residuals()
+        d = self.sim.discs
+        free_p = ~(d.fix[:, :2].astype(bool).all(axis=1))
+        free_n = ~self.fem.fix.all(axis=1)
+        res = np.concatenate([np.hypot(*r_p[free_p].T), np.hypot(*r_n[free_n].T)])
+        mags = np.concatenate([np.linalg.norm(self.sim._bf, axis=1),
+                               np.linalg.norm(self.sim._cf, axis=1)])
+        mags = mags[mags > 0]
+        mean_res = float(res.mean()) if res.size else 0.0
+        if mags.size == 0:
+            return 0.0 if mean_res == 0 else np.inf
+        return mean_res / float(mags.mean())
+
+    def diagnostics(self) -> dict:
+        sim = self.sim
+        return {
+            "time": sim.time, "step": sim.steps,
+            "kinetic_energy": self.kinetic_energy(),
+            "strain_energy": self.strain_energy(),
+            "external_work": float(sim.work.sum()),
+            "unbalanced_ratio": self.unbalanced_ratio(),
+            "bonds": sim.bonds.counts(),
+            "contacts": int(np.count_nonzero(np.any(sim._cf != 0, axis=1))),
+            "max_tie_gap": float(np.abs(self.gaps()).max(initial=0.0)),
+        }

@@ -1,0 +1,327 @@
+"""Builder of a ``type: dem_fem`` subdomain: FEM zone, particles, overlap, conditions.
+
+Conditions name edges of either part.  On the FEM zone a displacement fixes the nodes of
+the edge; a traction or pressure becomes consistent nodal forces (``t L / 2`` to each end
+of every element edge).  On the particles a displacement acts on the layer next to the
+edge (as for ``type: dem``), each disc bonded to an anchor at its foot on the edge by a
+bond of half length (twice the stiffness), so that the edge, not the discs' centres, is
+where the displacement holds; tractions are shared by tributary length.  Where an edge of
+both parts runs through the overlap, loads are shared by the bridging weights.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bemdem.dem.bonds import Bonds
+from bemdem.dem.calibrate import Calibration
+from bemdem.dem.packing import Packing, Region2D, mean_coordination
+from bemdem.dem.simulation import Damping
+from bemdem.dem.state import Discs
+from bemdem.demfem import Bridging, DemFemSystem, weighted_system
+from bemdem.elastic import Elastic
+from bemdem.errors import ModelError
+from bemdem.fem.mesh import (
+    FemMesh,
+    annulus_mesh,
+    boundary_edges,
+    nodes_on_circle,
+    nodes_on_segment,
+    polygon_mesh,
+    read_mesh,
+)
+from bemdem.model.build_dem import edge_particles, pack_and_bond, region_edges
+from bemdem.model.schema import DemFemSubdomain, Model
+
+__all__ = ["DemFemSetup", "build_demfem"]
+
+
+@dataclass
+class DemFemSetup:
+    """A DEM/FEM subdomain ready to run.
+
+    Attributes
+    ----------
+    name, spec : name and schema; system : the coupled explicit system
+    dem_region, fem_region : the particles' region and the FEM zone; mesh : the FEM mesh
+    bridging : the overlap weights; packing : discs before bonding (anchors excluded)
+    n_real : number of real discs (anchors follow them in ``system.sim.discs``)
+    dem_edges : edge name -> disc ids next to it; fem_edges : edge name -> node ids in order
+    prescribed : {"dem": (mask, target), "fem": (mask, target)} displacement conditions
+    calibration, coordination, area_per_particle : as for ``type: dem``
+    """
+
+    name: str
+    spec: DemFemSubdomain
+    system: DemFemSystem
+    dem_region: Region2D
+    fem_region: Region2D
+    mesh: FemMesh
+    bridging: Bridging
+    packing: Packing
+    n_real: int
+    calibration: Calibration | None
+    prescribed: dict
+    dem_edges: dict[str, np.ndarray] = field(default_factory=dict)
+    fem_edges: dict[str, np.ndarray] = field(default_factory=dict)
+    coordination: float = 0.0
+    area_per_particle: float = 0.0
+
+    @property
+    def sim(self):
+        return self.system.sim
+
+    def contains(self, points) -> np.ndarray:
+        """Points in the DEM region or the FEM zone (closed)."""
+        p = np.atleast_2d(np.asarray(points, float))
+        return self.bridging.in_dem(p) | self.bridging.in_fem(p)
+
+    def supported(self) -> bool:
+        """Enough displacement conditions of its own to be held against rigid motion."""
+        return any(c.displacement is not None for c in self.spec.conditions)
+
+
+def _mesh_loops(mesh: FemMesh) -> Region2D:
+    """The region a mesh covers, from its boundary edges chained into loops."""
+    edges = boundary_edges(mesh)
+    nxt = {int(a): int(b) for a, b in edges}
+    loops, seen = [], set()
+    for start in nxt:
+        if start in seen:
+            continue
+        loop, k = [], start
+        while k not in seen:
+            seen.add(k)
+            loop.append(k)
+            k = nxt.get(k, start)
+        loops.append(mesh.nodes[loop])
+    loops.sort(key=lambda p: -abs(0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1)
+                                              - np.roll(p[:, 0], -1) * p[:, 1])))
+    return Region2D(loops[0], tuple(loops[1:]))
+
+
+def _fem_zone(spec: DemFemSubdomain, label: str, divisions: dict | None):
+    """FEM mesh, its region, and edge name -> list of geometric edges."""
+    f = spec.fem
+    if f.mesh is not None:
+        path = Path(f.mesh)
+        if not path.is_file():
+            raise ModelError(f"{label}.fem.mesh: no file {str(path)!r}")
+        mesh = read_mesh(path)
+        if f.element != mesh.kind:
+            raise ModelError(f"{label}.fem.element: {f.element} but the mesh file has "
+                             f"{mesh.kind} elements")
+        region = _mesh_loops(mesh)
+        edges = [("segment", np.asarray(p[0], float), np.asarray(p[1], float), None, name)
+                 for name, p in f.edges.items()]
+        return mesh, region, edges
+    region, edges = region_edges(f.boundary, f"{label}.fem.boundary")
+    b = f.boundary
+    size = float(f.size)
+    try:
+        if b.annulus is not None:
+            sectors = (divisions or {}).get(b.edge_names()[1])
+            mesh = annulus_mesh(tuple(b.annulus.center), float(b.annulus.inner),
+                                float(b.annulus.outer), size, f.element, sectors=sectors)
+        else:
+            if b.holes:
+                raise ModelError("holes in a meshed FEM zone are not supported; give a mesh "
+                                 "file instead")
+            names = b.edge_names()
+            div = None
+            if divisions:
+                L = [np.linalg.norm(np.subtract(b.polygon[(k + 1) % len(b.polygon)],
+                                                b.polygon[k])) for k in range(len(b.polygon))]
+                div = [int(divisions.get(names[k], max(1, np.ceil(L[k] / size - 1e-9))))
+                       for k in range(len(b.polygon))]
+            mesh = polygon_mesh(np.asarray(b.polygon, float), size, f.element, div)
+    except ModelError as exc:
+        raise ModelError(f"{label}.fem: {exc}") from None
+    return mesh, region, edges
+
+
+def _edge_nodes(mesh: FemMesh, edge) -> np.ndarray:
+    if edge[0] == "segment":
+        return nodes_on_segment(mesh, edge[1], edge[2])
+    return nodes_on_circle(mesh, edge[1], edge[2])
+
+
+def _nodal_forces(mesh: FemMesh, ids: np.ndarray, edge, traction, pressure, t: float,
+                  closed: bool) -> np.ndarray:
+    """Consistent nodal forces [len(ids), 2] of a uniform traction (or pressure against the
+    outward normal) on the chain of nodes ``ids`` (linear element edges)."""
+    x = mesh.nodes[ids]
+    seq = np.vstack([x, x[:1]]) if closed else x
+    f = np.zeros((len(ids), 2))
+    for k in range(len(seq) - 1):
+        a, b = seq[k], seq[k + 1]
+        L = float(np.linalg.norm(b - a))
+        if traction is not None:
+            tr = np.asarray(traction, float)
+        else:
+            tan = (b - a) / L
+            nrm = np.array([tan[1], -tan[0]])
+            mid = 0.5 * (a + b)
+            if edge[0] == "circle":
+                out = (mid - edge[1]) * edge[3]
+                nrm = nrm if nrm @ out > 0 else -nrm
+            elif edge[3] is not None:
+                nrm = edge[3]
+            tr = -float(pressure) * nrm
+        f[k] += 0.5 * L * t * tr
+        f[(k + 1) % len(ids)] += 0.5 * L * t * tr
+    return f
+
+
+def _anchor(discs: Discs, bonds: Bonds, ids: np.ndarray, feet: np.ndarray):
+    """Append a fixed anchor disc at each foot point, bonded to disc ``ids`` by a bond of
+    its centre-to-foot length ``d`` with the stiffnesses scaled by ``2 r / d`` (a bond of
+    length ``2 r`` over a length ``d``)."""
+    n = discs.n
+    k = len(ids)
+    r = discs.radius[ids]
+    d = np.linalg.norm(feet - discs.x0[ids], axis=1)
+    d = np.maximum(d, 1e-3 * r)
+    scale = 2.0 * r / d
+    x0 = np.vstack([discs.x0, feet])
+    radius = np.concatenate([discs.radius, 1e-3 * r])
+    mass = np.concatenate([discs.mass, discs.mass[ids]])
+    inertia = np.concatenate([discs.inertia, discs.inertia[ids]])
+    new = Discs(x0, radius, mass, inertia, discs.thickness)
+    new.f_ext[:n] = discs.f_ext
+    new.fix[n:] = 1
+    pairs = np.vstack([np.column_stack([bonds.i, bonds.j]),
+                       np.column_stack([ids, n + np.arange(k)])])
+    kn_b = bonds.kn[0] if bonds.n else 1.0
+    kt_b = bonds.kt[0] if bonds.n else 1.0
+    kn = np.concatenate([bonds.kn, kn_b * scale])
+    kt = np.concatenate([bonds.kt, kt_b * scale])
+    return new, Bonds.between(x0, pairs, kn, kt)
+
+
+def _foot(edge, x: np.ndarray) -> np.ndarray:
+    if edge[0] == "segment":
+        a, b = edge[1], edge[2]
+        v = b - a
+        s = np.clip((x - a) @ v / (v @ v), 0.0, 1.0)
+        return a + s[:, None] * v
+    c, R = edge[1], edge[2]
+    d = x - c
+    return c + R * d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemFemSetup:
+    """Mesh, pack, weight and tie subdomain ``name`` and apply its conditions.
+
+    ``divisions``: edge name -> number of element edges on it (so that an interface edge
+    carries the nodes its neighbour puts there).
+    """
+    spec: DemFemSubdomain = model.subdomains[name]
+    label = f"subdomains.{name}"
+    mat = model.materials[spec.material]
+    if mat.density is None:
+        raise ModelError(f"materials.{spec.material}.density: a dem_fem subdomain needs a "
+                         "density")
+    t = float(model.thickness)
+    dem_region, dem_edge_geo = region_edges(spec.dem.region, f"{label}.dem.region")
+    mesh, fem_region, fem_edge_geo = _fem_zone(spec, label, divisions)
+    try:
+        bridging = Bridging(dem_region, fem_region, spec.overlap.weighting,
+                            spacing=0.25 * float(min(spec.dem.packing.radius
+                                                     or spec.dem.packing.r_min,
+                                                     spec.fem.size or np.inf)))
+    except ModelError as exc:
+        raise ModelError(f"{label}.overlap: {exc}") from None
+    pk, cal, bonds, law, cell = pack_and_bond(model, spec.material, dem_region,
+                                              spec.dem.packing, spec.dem.bonds, f"{label}.dem")
+    pos, r = pk.positions, pk.radii
+    rmax = float(r.max())
+    discs = Discs.from_packing(pos, r, float(mat.density), t)
+    n_real = discs.n
+    in_fem = bridging.in_fem(pos)
+    alpha = bridging.alpha(pos)
+    dem_edges: dict[str, np.ndarray] = {}
+    by_name: dict[str, list] = {}
+    for e in dem_edge_geo:
+        by_name.setdefault(e[-1], []).append(e)
+    for nm, es in by_name.items():
+        dem_edges[nm] = np.unique(np.concatenate(
+            [edge_particles(e, pos, r, rmax)[0] for e in es]))
+    fem_edges: dict[str, np.ndarray] = {}
+    fem_by_name: dict[str, list] = {}
+    for e in fem_edge_geo:
+        fem_by_name.setdefault(e[-1], []).append(e)
+        ids = _edge_nodes(mesh, e)
+        if ids.size < 2:
+            raise ModelError(f"{label}.fem: edge {e[-1]!r} carries {ids.size} mesh node(s); "
+                             "it must run along the mesh boundary")
+        fem_edges[e[-1]] = ids if e[-1] not in fem_edges else np.concatenate(
+            [fem_edges[e[-1]], ids])
+    nn = mesh.nodes.shape[0]
+    fmask, ftarget = np.zeros((nn, 2), bool), np.zeros((nn, 2))
+    f_nodes = np.zeros((nn, 2))
+    anchor_ids, anchor_feet, anchor_disp = [], [], []
+    for k, c in enumerate(spec.conditions):
+        where = f"{label}.conditions[{k}] (on {c.on!r})"
+        hit = False
+        for e in fem_by_name.get(c.on, []):
+            hit = True
+            ids = _edge_nodes(mesh, e)
+            if c.displacement is not None:
+                for comp in range(2):
+                    if c.displacement[comp] is not None:
+                        fmask[ids, comp] = True
+                        ftarget[ids, comp] = float(c.displacement[comp])
+            else:
+                closed = e[0] == "circle"
+                f = _nodal_forces(mesh, ids, e, c.traction, c.pressure, t, closed)
+                f_nodes[ids] += f * bridging.fem_weight(mesh.nodes[ids])[:, None]
+        for e in by_name.get(c.on, []):
+            ids, trib, nrm = edge_particles(e, pos, r, rmax)
+            if c.displacement is not None:
+                ids = ids[~in_fem[ids]]  # tied discs follow the FE nodes
+                if ids.size:
+                    hit = True
+                    anchor_ids.append(ids)
+                    anchor_feet.append(_foot(e, pos[ids]))
+                    anchor_disp.append(np.repeat([[np.nan if v is None else float(v)
+                                                   for v in c.displacement]], ids.size, 0))
+            else:
+                hit = hit or ids.size > 0
+                f = (np.outer(trib * t, np.asarray(c.traction, float)) if c.traction is not None
+                     else -float(c.pressure) * (trib * t)[:, None] * nrm)
+                np.add.at(discs.f_ext, ids, f * alpha[ids, None])
+        if not hit:
+            raise ModelError(f"{where}: no FE node or disc lies on that edge")
+    if anchor_ids:
+        ids = np.concatenate(anchor_ids)
+        feet = np.concatenate(anchor_feet)
+        disp = np.concatenate(anchor_disp)
+        ids, first = np.unique(ids, return_index=True)
+        feet, disp = feet[first], disp[first]
+        discs, bonds = _anchor(discs, bonds, ids, feet)
+    n_all = discs.n
+    dmask, dtarget = np.zeros((n_all, 2), bool), np.zeros((n_all, 2))
+    if anchor_ids:
+        a_rows = n_real + np.arange(len(ids))
+        dmask[a_rows] = ~np.isnan(disp)
+        dtarget[a_rows] = np.nan_to_num(disp)
+    damping = Damping(spec.dem.damping.kind, float(spec.dem.damping.coefficient))
+    try:
+        system = weighted_system(
+            discs, bonds, law, damping, mesh, Elastic(float(mat.E), float(mat.nu), model.plane),
+            float(mat.density), bridging, spec.overlap.constraint, float(spec.overlap.penalty),
+            dt=spec.time_step.dt, safety=float(spec.time_step.safety),
+            untied=np.arange(n_all) >= n_real)
+    except ModelError as exc:
+        raise ModelError(f"{label}: {exc}") from None
+    system.fem.f_ext[:] = f_nodes
+    system.fem.f_ext[fmask] = 0.0
+    coord = mean_coordination(n_real, np.column_stack([bonds.i, bonds.j])[
+        (bonds.i < n_real) & (bonds.j < n_real)])
+    return DemFemSetup(name, spec, system, dem_region, fem_region, mesh, bridging, pk, n_real,
+                       cal, {"dem": (dmask, dtarget), "fem": (fmask, ftarget)}, dem_edges,
+                       fem_edges, coord, cell)
