@@ -57,6 +57,10 @@ class _Progress:
             self.console.print(f"[green]done[/] {text} ({time.perf_counter() - t0:.2f} s)")
         self.timings[key] = self.timings.get(key, 0.0) + time.perf_counter() - t0
 
+    def note(self, text: str) -> None:
+        if not self.quiet:
+            self.console.print(text)
+
 
 def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
     """Build, solve and post-process ``model``; write results into ``out_dir``.
@@ -118,9 +122,15 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
     from bemdem.errors import SolverError
     from bemdem.model.build import build_dems, build_regions, locate_probes, require_supported
 
+    coupled = bool(model.interfaces)
     with prog.stage("build", "building meshes and packings"):
         regions = build_regions(model)
-        dems = build_dems(model)
+        divisions = None
+        if coupled:
+            from bemdem.coupled_run import interface_divisions
+
+            divisions = interface_divisions(model, regions)
+        dems = build_dems(model, divisions)
         if dems and any(abs(v) > 0 for v in model.insitu_stress.model_dump().values()):
             raise ModelError(
                 "insitu_stress: installing an in-situ stress in a DEM subdomain is not "
@@ -135,9 +145,20 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
             "element_types": sorted({"linear" if k == 2 else "quadratic" for k in m.nen}),
         }
         summary["notes"] += [f"{name}: {n}" for n in m.notes]
-    require_supported(regions)
     solutions = {}
+    dem_results = {}
+    partners = {}
+    if coupled:
+        partners = _run_coupled(model, regions, dems, prog, summary)
+        for name, p in partners.items():
+            if name in regions:
+                solutions[name] = p.solution()
+            else:
+                dem_results[name] = dems[name]
+    require_supported({n: r for n, r in regions.items() if n not in partners})
     for name, reg in regions.items():
+        if name in solutions:
+            continue
         with prog.stage("solve", f"solving BEM region '{name}' ({reg.mesh.n_nodes} nodes)"):
             solutions[name] = reg.solve()
         summary["subdomains"][name]["timings"] = dict(reg.timings)
@@ -146,11 +167,12 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
     files = summary["files"]
     from bemdem.output import write_boundary_vtk, write_probes_csv
 
-    dem_results = {}
     if dems:
         from bemdem import dem_run
 
         for name, setup in dems.items():
+            if name in partners:
+                continue
             if hasattr(setup, "mesh"):
                 _run_demfem(name, setup, model, out_dir, prog, summary)
                 dem_results[name] = setup
@@ -204,7 +226,12 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
                     summary["subdomains"][name]["probe_measure_radius"] = rad
             files.append(write_probes_csv(out_dir / "probes.csv", names, pts, u, s).name)
     curves = None
-    if model.reference is not None:
+    if model.reference is not None and model.reference.kind == "uniaxial":
+        from bemdem.validation import compare_uniaxial
+
+        if probes:
+            summary["validation"] = compare_uniaxial(model, pts, u)
+    elif model.reference is not None:
         from bemdem.validation import compare
 
         with prog.stage("validation", f"comparing with the {model.reference.kind} solution"):
@@ -274,3 +301,49 @@ def _run_demfem(name, setup, model: Model, out_dir: Path, prog: _Progress, summa
         summary["files"] += demfem_run.write_demfem_outputs(setup, hist, out_dir,
                                                             model.output.vtk,
                                                             model.output.figures)
+
+
+def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict) -> dict:
+    """Condense, sequence and iterate the coupled subdomains; record it in the summary."""
+    from bemdem.coupled_run import build_partners, run_coupling
+    from bemdem.errors import SolverError
+
+    def progress(ev):
+        if ev.get("event") == "iteration" or ("residual" in ev and "partner" not in ev):
+            r = ev.get("residual")
+            prog.note(f"  iteration {ev.get('iteration')}: residual (eq. 24) "
+                      f"{r if r is None else format(r, '.3g')}")
+        elif "partner" in ev:
+            prog.note(f"  iteration {ev.get('iteration')}: solved '{ev['partner']}'")
+
+    with prog.stage("condense", "condensing the BEM regions onto their interfaces"):
+        partners, ifaces = build_partners(model, regions, dems)
+    for name, p in partners.items():
+        if hasattr(p, "condense_seconds"):
+            summary["subdomains"].setdefault(name, {})["condense_seconds"] = p.condense_seconds
+    try:
+        with prog.stage("coupling", f"iterating {len(partners)} subdomains "
+                        f"({model.coupling.accelerator.get('type', '?')})"):
+            result, seq = run_coupling(model, partners, ifaces, progress=progress)
+    except SolverError as exc:
+        res = getattr(exc, "result", None)
+        if res is not None:
+            summary["coupling"] = res.to_dict()
+        raise
+    summary["coupling"] = result.to_dict()
+    summary["converged"] = bool(result.converged)
+    summary["iterations"] = int(result.iterations)
+    summary["residuals"] = [float(r) for r in result.residuals]
+    summary["sequence"] = seq.to_dict()
+    summary["accelerator"] = dict(model.coupling.accelerator)
+    for name, p in partners.items():
+        if name in dems:
+            from bemdem.dem.driver import History
+            from bemdem.demfem_run import demfem_summary
+
+            summary["subdomains"][name] = demfem_summary(dems[name], History(p.history))
+            summary["subdomains"][name]["solves"] = p.solves
+    if not result.converged:
+        summary["notes"].append(f"coupling did not converge in {result.iterations} iterations "
+                                f"(last residual {result.residuals[-1]:.3g})")
+    return partners

@@ -106,3 +106,19 @@ def compare(model, regions, solutions) -> tuple[dict, dict]:
         curves[key] = {"r": r, "theta": th, "numerical": dict(zip(names, num, strict=True)),
                        "analytic": dict(zip(names, ana, strict=True))}
     return out, curves
+
+
+def compare_uniaxial(model, points: np.ndarray, u: np.ndarray) -> dict:
+    """Probe displacements against the column solution ``u_y = -p (y - base) / E'``:
+    mean and max of ``|u_y - u_ref| / |u_ref|`` over the probes above the base."""
+    ref = model.reference
+    mat = model.materials[ref.material]
+    E = float(mat.E) / (1 - float(mat.nu) ** 2) if model.plane == "strain" else float(mat.E)
+    y = points[:, 1] - float(ref.base)
+    keep = (y > 1e-12 * max(np.ptp(points[:, 1]), 1.0)) & np.isfinite(u[:, 1])
+    u_ref = -float(ref.pressure) * y[keep] / E
+    err = np.abs(u[keep, 1] - u_ref) / np.abs(u_ref)
+    return {"kind": "uniaxial", "points": int(keep.sum()),
+            "mean_relative_error": float(err.mean()) if err.size else None,
+            "max_relative_error": float(err.max()) if err.size else None,
+            "E_effective": E}

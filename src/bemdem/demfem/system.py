@@ -233,17 +233,19 @@ class DemFemSystem:
     def momentum(self) -> np.ndarray:
         return self.sim.discs.momentum() + (self.fem.mass[:, None] * self.fem.v).sum(axis=0)
 
-    def residuals(self) -> tuple[np.ndarray, np.ndarray]:
+    def residuals(self, include_fixed: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Unbalanced forces of the coupled system at the last step: on the free particles
         [n, 2] and on the FE nodes [nodes, 2] (a tied particle's share moved to the nodes
-        through ``N^T`` when the tie is a multiplier; zero on prescribed components)."""
+        through ``N^T`` when the tie is a multiplier).  On prescribed node components they
+        are zero, or with ``include_fixed`` minus the reactions there."""
         fem, sim = self.fem, self.sim
         r_n = self._last_scale * fem.f_ext - fem.f_int + fem.f_add
         r_p = sim.fvec.copy()
         if self.constraint == "lagrange":
             r_n += np.asarray(self.N.T @ r_p[self.tied])
             r_p[self.tied] = 0.0
-        r_n[fem.fix] = 0.0
+        if not include_fixed:
+            r_n[fem.fix] = 0.0
         return r_p, r_n
 
     def unbalanced_ratio(self) -> float:

@@ -370,22 +370,23 @@ def _gmsh_mesh(gmsh, v: np.ndarray, n: list[int], size: float, kind: str) -> Fem
     """Mesh the polygon with gmsh, ``n`` divisions on the edges, elements of ``kind`` only.
 
     tri3: Frontal-Delaunay (then Delaunay).  quad4: Blossom recombination after the
-    Frontal-Delaunay-for-quads and Frontal-Delaunay algorithms, and at 0.85 and 1.2 times
-    ``size``; Blossom may leave a few triangles.  Then, if every count is even, the mesh of
-    half the divisions with every element split into quadrilaterals (all quads by
-    construction); last, the leftover triangles of the first quad-dominant mesh are paired
-    off by moving each along a path of quads to the next (``_pair_off_triangles``)."""
+    Frontal-Delaunay-for-quads, Frontal-Delaunay, Delaunay and MeshAdapt triangulations;
+    Blossom may leave a few triangles.  Then, if every count is even, the mesh of half the
+    divisions with every element split into quadrilaterals (all quads by construction);
+    last, the leftover triangles of those quad-dominant meshes (fewest first) are paired
+    off by moving them through quads to each other (``_pair_off_triangles``), which can
+    fail near sharp corners of coarse meshes."""
     k = len(v)
     gmsh.option.setNumber("General.Terminal", 0)
     nen = 4 if kind == "quad4" else 3
     if kind == "quad4":
-        attempts = [(1.0, 8), (1.0, 6), (0.85, 8), (1.2, 8)]
+        attempts = (8, 6, 5, 1)  # (the experimental packing algorithm 9 once hung)
     else:
-        attempts = [(1.0, 6), (1.0, 5)]
+        attempts = (6, 5)
     mixed, last = [], ""
     result = None
-    for f, alg in attempts:
-        nodes, elems, counts = _gmsh_try(gmsh, v, n, f * size, kind, alg, False)
+    for alg in attempts:
+        nodes, elems, counts = _gmsh_try(gmsh, v, n, size, kind, alg, False)
         if counts != n:
             last = f"gmsh gave edge divisions {counts}"
         elif list(elems) == [nen]:
@@ -401,7 +402,7 @@ def _gmsh_mesh(gmsh, v: np.ndarray, n: list[int], size: float, kind: str) -> Fem
         if counts == n and list(elems) == [4]:
             result = (nodes, elems[4])
     if result is None and kind == "quad4":
-        for nodes, elems in mixed:
+        for nodes, elems in sorted(mixed, key=lambda m: len(m[1].get(3, ()))):
             quads = _pair_off_triangles(nodes, elems)
             if quads is not None:
                 result = (nodes, quads)
@@ -576,8 +577,8 @@ def _walks(x: np.ndarray, el: list, start: int, fixed: set[int]):
                 seen.add(nb)
                 quad = el[nb]
                 for e1, e2 in _edges(quad):
-                    if {e1, e2} == {a, b}:
-                        continue
+                    if {e1, e2} == {a, b} or len(emap[frozenset((e1, e2))]) < 2:
+                        continue  # the way in, or a boundary edge: no way on
                     cut = _shift(x, tri, quad, {e1, e2}, fixed)
                     if cut is not None:
                         queue.append((cut[1], state, (nb, cut[2])))

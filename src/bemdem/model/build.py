@@ -77,11 +77,6 @@ def build_bem_region(model: Model, name: str) -> BemRegion:
 
 def build_regions(model: Model) -> dict[str, BemRegion]:
     """Every BEM subdomain's solver object, by name."""
-    if model.interfaces:
-        raise ModelError(
-            "interfaces: coupling between subdomains is not available in this version of "
-            "bemdem (BEM regions are solved alone); remove `interfaces`"
-        )
     return {name: build_bem_region(model, name)
             for name, sub in model.subdomains.items() if sub.type == "bem"}
 
@@ -128,9 +123,10 @@ def locate_probes(model: Model, regions: dict[str, BemRegion],
             from bemdem.model.build_dem import dem_contains
 
             for dname, setup in dems.items():
-                inside = (setup.contains(pts) if hasattr(setup, "contains")
-                          else dem_contains(setup, pts))
-                codes[dname] = np.where(inside, INSIDE, OUTSIDE)
+                if hasattr(setup, "classify"):
+                    codes[dname] = setup.classify(pts)
+                else:
+                    codes[dname] = np.where(dem_contains(setup, pts), INSIDE, OUTSIDE)
         for j, p in enumerate(pts):
             holders = [rn for rn, c in codes.items() if c[j] != OUTSIDE]
             inside = [rn for rn in holders if codes[rn][j] == INSIDE]

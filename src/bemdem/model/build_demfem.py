@@ -79,6 +79,17 @@ class DemFemSetup:
         p = np.atleast_2d(np.asarray(points, float))
         return self.bridging.in_dem(p) | self.bridging.in_fem(p)
 
+    def classify(self, points) -> np.ndarray:
+        """INSIDE, ON (the boundary, within 1e-9 of the size) or OUTSIDE, as for BEM."""
+        from bemdem.bem.interior import INSIDE, ON_BOUNDARY, OUTSIDE
+
+        p = np.atleast_2d(np.asarray(points, float))
+        tol = 1e-9 * max(self.dem_region._scale(), self.fem_region._scale())
+        strict = (self.dem_region.contains(p, margin=tol)
+                  | self.fem_region.contains(p, margin=tol))
+        near = self.contains(p)
+        return np.where(strict, INSIDE, np.where(near, ON_BOUNDARY, OUTSIDE))
+
     def supported(self) -> bool:
         """Enough displacement conditions of its own to be held against rigid motion."""
         return any(c.displacement is not None for c in self.spec.conditions)

@@ -687,6 +687,24 @@ class Interface(_Strict):
         return _on_key(data)
 
 
+# --------------------------------------------------------------------------- coupling
+
+
+class CouplingSpec(_Strict):
+    """The iterative coupling of the subdomains (paper section 4.3)."""
+
+    mode: Literal["iterative", "condensed"] = Field(
+        default="iterative", description="Iterate the subdomains (condensed: not yet).")
+    accelerator: dict[str, Any] = Field(
+        default_factory=lambda: {"type": "iqn-ils"},
+        description="{type: constant, alpha} (eq. 25) | {type: aitken, initial} | "
+                    "{type: iqn-ils, initial_relaxation, reuse, filter_eps}.")
+    beta: Number = Field(default=1.0, gt=0, le=1,
+                         description="Relaxation of the interface forces (eq. 26).")
+    tolerance: Number = Field(default=1.0e-4, gt=0, description="Eq. 24 tolerance.")
+    max_iterations: int = Field(default=50, ge=1, description="Iteration limit.")
+
+
 # --------------------------------------------------------------------------- output
 
 
@@ -766,8 +784,20 @@ class LameReference(_Strict):
         return self
 
 
+class UniaxialReference(_Strict):
+    """A column under a uniform pressure on top: ``u_y = -p (y - base) / E'`` with
+    ``E' = E / (1 - nu^2)`` (plane strain) or ``E`` (plane stress): exact for nu = 0 with a
+    fixed base, or for any nu on a roller base."""
+
+    kind: Literal["uniaxial"] = Field(description="Analytic solution.")
+    base: Number = Field(default=0.0, description="y of the base, m.")
+    pressure: Number = Field(description="Pressure on top, Pa (compression > 0).")
+    material: str = Field(description="Key of `materials`.")
+
+
 #: Analytic reference solution, discriminated by ``kind``.
-Reference = Annotated[Union[KirschReference, LameReference], Field(discriminator="kind")]  # noqa: UP007
+Reference = Annotated[Union[KirschReference, LameReference, UniaxialReference],  # noqa: UP007
+                      Field(discriminator="kind")]
 
 
 # --------------------------------------------------------------------------- model
@@ -797,6 +827,8 @@ class Model(_Strict):
     interfaces: list[Interface] = Field(
         default_factory=list, description="Interfaces joining subdomains."
     )
+    coupling: CouplingSpec = Field(default_factory=CouplingSpec,
+                                   description="Iterative coupling options.")
     output: Output = Field(default_factory=Output, description="Output options.")
     reference: Reference | None = Field(
         default=None, description="Analytic solution to validate against, optional."

@@ -1,0 +1,106 @@
+"""A BEM region as a coupling partner: its condensed interface answers each request."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from bemdem.bem.region import BemRegion, CondensedInterface
+from bemdem.coupling.protocol import Condition, State
+
+__all__ = ["BemPartner"]
+
+
+class BemPartner:
+    """A :class:`BemRegion` condensed once onto its interface edges (paper eqs. 13-22).
+
+    Each request is then a dense product ``F = F0 + K u`` (Dirichlet) or solve
+    ``K u = F - F0`` (Neumann); the boundary and interior are recovered only at the end
+    (:meth:`solution`), as the paper notes after eq. 22.
+
+    Parameters
+    ----------
+    region : the region; edges : interface key -> the edge name it runs along
+    """
+
+    def __init__(self, region: BemRegion, edges: dict[str, str]):
+        self.name = region.name
+        self.region = region
+        self.edges = dict(edges)
+        t0 = time.perf_counter()
+        self.cond: CondensedInterface = region.condense(tuple(sorted(set(edges.values()))))
+        self.condense_seconds = time.perf_counter() - t0
+        pos = {int(n): k for k, n in enumerate(self.cond.nodes)}
+        self._rows = {}
+        for key, edge in self.edges.items():
+            ids = region.mesh.nodes_on_edge(edge) if hasattr(region.mesh, "nodes_on_edge") \
+                else _edge_nodes(region, edge)
+            self._rows[key] = np.array([pos[int(i)] for i in ids])
+        self._u = np.zeros((len(self.cond.nodes), 2))
+        self._cost = {}
+
+    def is_supported(self) -> bool:
+        return bool(self.cond.supported)
+
+    def interface_nodes(self, key: str) -> np.ndarray:
+        return self.cond.points[self._rows[key]]
+
+    def solve(self, conditions: dict[str, Condition]) -> dict[str, State]:
+        t0 = time.perf_counter()
+        nc = len(self.cond.nodes)
+        kinds = {c.kind for c in conditions.values()}
+        if kinds <= {"dirichlet"}:
+            u = self._u.copy()
+            for key, c in conditions.items():
+                u[self._rows[key]] = c.values
+            F = self.cond.forces(u)
+        elif kinds <= {"neumann"}:
+            F = np.zeros((nc, 2))
+            for key, c in conditions.items():
+                F[self._rows[key]] = c.values
+            u = self.cond.displacements(F)
+        else:
+            u, F = self._mixed(conditions)
+        self._u = u
+        self._cost = {"seconds": time.perf_counter() - t0}
+        return {key: State(u[r].copy(), F[r].copy()) for key, r in self._rows.items()}
+
+    def _mixed(self, conditions):
+        """Some interfaces given u, others F: solve the partitioned ``F = F0 + K u``."""
+        nc = len(self.cond.nodes)
+        known_u = np.zeros((nc, 2), bool)
+        u = np.zeros((nc, 2))
+        F = np.zeros((nc, 2))
+        for key, c in conditions.items():
+            r = self._rows[key]
+            if c.kind == "dirichlet":
+                known_u[r] = True
+                u[r] = c.values
+            else:
+                F[r] = c.values
+        ku = known_u.ravel()
+        K, F0 = self.cond.K, self.cond.F0.ravel()
+        uf = u.ravel().copy()
+        rhs = F.ravel()[~ku] - F0[~ku] - K[np.ix_(~ku, ku)] @ uf[ku]
+        uf[~ku] = np.linalg.solve(K[np.ix_(~ku, ~ku)], rhs)
+        return uf.reshape(-1, 2), (F0 + K @ uf).reshape(-1, 2)
+
+    def last_cost(self) -> dict:
+        return dict(self._cost)
+
+    def solution(self):
+        """The full boundary solution for the last interface displacements."""
+        return self.cond.recover(self._u)
+
+
+def _edge_nodes(region: BemRegion, edge: str) -> np.ndarray:
+    """Mesh node ids on the elements of ``edge``, ordered along it."""
+    m = region.mesh
+    els = m.elements_named([edge])
+    ids = []
+    for e in els:
+        for a in m.conn[e]:
+            if a >= 0 and int(a) not in ids:
+                ids.append(int(a))
+    return np.array(ids, dtype=np.int64)

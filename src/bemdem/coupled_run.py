@@ -1,0 +1,136 @@
+"""Building and running a coupled model: partners, interfaces, the iterative loop.
+
+An interface ``{between: [A, B], on: EDGE}`` joins the edges named EDGE of both
+subdomains.  A BEM region discretises the edge; a DEM/FEM zone takes the same number of
+element edges there (``divisions``), so both sides hold the same nodes, matched here one
+to one (unmatched nodes are an error that lists them).  Transfer is work-consistent when
+both sides interpolate the edge with the same shape functions: linear BEM elements on an
+edge under linear FE edges, which is required.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from bemdem.bem.partner import BemPartner
+from bemdem.coupling import (
+    Interface,
+    accelerator_from_config,
+    couple,
+    solving_sequence_of,
+)
+from bemdem.demfem.region import DemFemRegion
+from bemdem.errors import ModelError, SolverError
+from bemdem.model.schema import Model
+
+__all__ = ["interface_divisions", "build_partners", "run_coupling"]
+
+
+def _key(k: int, iface) -> str:
+    return f"{iface.between[0]}-{iface.between[1]}:{iface.on}"
+
+
+def interface_divisions(model: Model, regions: dict) -> dict:
+    """For every DEM/FEM subdomain, edge name -> element edges its BEM neighbour puts there;
+    a BEM interface edge must have linear elements."""
+    out: dict = {}
+    for k, iface in enumerate(model.interfaces):
+        a, b = iface.between
+        for bem, other in ((a, b), (b, a)):
+            if bem in regions and model.subdomains[other].type == "dem_fem":
+                m = regions[bem].mesh
+                els = m.elements_named([iface.on])
+                if np.any(m.nen[els] != 2):
+                    raise ModelError(
+                        f"interfaces[{k}] ({bem}, {other} on {iface.on!r}): the BEM edge must "
+                        f"have linear elements (`element: linear` for subdomains.{bem}) so that "
+                        "it interpolates the interface as the FEM zone's linear edges do")
+                out.setdefault(other, {})[iface.on] = int(len(els))
+    return out
+
+
+def _match(points_a: np.ndarray, points_b: np.ndarray, where: str) -> np.ndarray:
+    """Index into ``points_b`` of each point of ``points_a`` (one to one)."""
+    scale = max(float(np.ptp(np.vstack([points_a, points_b]), axis=0).max()), 1e-300)
+    tol = 1e-6 * scale
+    d, idx = cKDTree(points_b).query(points_a)
+    bad_a = np.flatnonzero(d > tol)
+    unused = np.setdiff1d(np.arange(len(points_b)), idx[d <= tol])
+    if bad_a.size or unused.size or len(points_a) != len(points_b):
+        msg = [f"{where}: the two sides' interface nodes do not match"]
+        if bad_a.size:
+            msg.append("unmatched on the first side: " + ", ".join(
+                str(np.round(points_a[i], 9).tolist()) for i in bad_a[:8]))
+        if unused.size:
+            msg.append("unmatched on the second side: " + ", ".join(
+                str(np.round(points_b[i], 9).tolist()) for i in unused[:8]))
+        raise ModelError("; ".join(msg))
+    return idx
+
+
+def build_partners(model: Model, regions: dict, dems: dict, progress=None):
+    """Partners and interfaces of a coupled model."""
+    ifaces = []
+    bem_edges: dict[str, dict] = {}
+    fem_edges: dict[str, dict] = {}
+    for k, iface in enumerate(model.interfaces):
+        a, b = iface.between
+        key = _key(k, iface)
+        ifaces.append(Interface(key, a, b))
+        for s in (a, b):
+            t = model.subdomains[s].type
+            if t == "bem":
+                bem_edges.setdefault(s, {})[key] = iface.on
+            elif t == "dem_fem":
+                fem_edges.setdefault(s, {})[key] = iface.on
+            else:
+                raise ModelError(f"interfaces[{k}]: subdomain {s!r} is of type {t}; a `dem` "
+                                 "subdomain has no FEM zone to couple through, use `dem_fem`")
+    partners = {name: BemPartner(regions[name], edges) for name, edges in bem_edges.items()}
+    ref_points = {}
+    for iface in ifaces:
+        for s in iface.sides:
+            if s in partners:
+                ref_points.setdefault(iface.key, partners[s].interface_nodes(iface.key))
+    for name, edges in fem_edges.items():
+        setup = dems[name]
+        qs = setup.spec.quasi_static
+        ids = {}
+        for key, edge in edges.items():
+            nodes = setup.fem_edges.get(edge)
+            if nodes is None:
+                raise ModelError(f"subdomains.{name}: the interface edge {edge!r} must be an "
+                                 "edge of its FEM zone")
+            pts = setup.mesh.nodes[nodes]
+            if key in ref_points:
+                order = _match(ref_points[key], pts, f"interface {key}")
+                nodes = nodes[order]
+            else:
+                ref_points[key] = pts
+            ids[key] = nodes
+        partners[name] = DemFemRegion(
+            name, setup.system, ids, setup.supported(), setup.prescribed,
+            ramp=qs.ramp, total=qs.total, tolerance=qs.tolerance, max_steps=qs.max_steps,
+            progress=progress)
+    return partners, ifaces
+
+
+def run_coupling(model: Model, partners: dict, ifaces: list, progress=None):
+    """The solving sequence and the iteration; returns (result, sequence)."""
+    cs = model.coupling
+    if cs.mode == "condensed":
+        raise ModelError("coupling.mode: condensed is not available yet; use iterative")
+    seq = solving_sequence_of(partners, ifaces)
+    try:
+        acc = accelerator_from_config(cs.accelerator)
+    except ModelError as exc:
+        raise ModelError(f"coupling.accelerator: {exc}") from None
+    try:
+        result = couple(partners, ifaces, seq, acc, tolerance=float(cs.tolerance),
+                        max_iterations=int(cs.max_iterations), beta=float(cs.beta),
+                        progress=progress)
+    except SolverError as exc:
+        exc.sequence = seq
+        raise
+    return result, seq
