@@ -2,7 +2,8 @@
 
 Errors that are the user's (:class:`bemdem.errors.BemdemError`) are printed in red on
 stderr without a traceback and exit with code 2; anything else is an internal error
-(exit code 1, traceback only with ``BEMDEM_DEBUG=1``).
+(exit code 1, traceback only with ``BEMDEM_DEBUG=1``).  A coupled run that does not
+converge within ``max_iterations`` writes its results and exits with code 3.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from bemdem.errors import BemdemError
 __all__ = ["app", "main"]
 
 EXIT_FAILED = 1
+EXIT_NOT_CONVERGED = 3
 EXIT_USER_ERROR = 2
 
 app = typer.Typer(
@@ -150,7 +152,12 @@ def run(
                 table.add_row(Text(str(key)), Text("null" if value is None else str(value)))
         out.print(table)
         validation = summary.get("validation")
-        if isinstance(validation, dict):
+        if isinstance(validation, dict) and validation.get("kind") == "uniaxial":
+            out.print(Text(f"against the uniaxial solution: mean relative error of u_y "
+                           f"{validation['mean_relative_error']:.3g}, max "
+                           f"{validation['max_relative_error']:.3g} "
+                           f"({validation['points']} probes)"))
+        elif isinstance(validation, dict):
             vt = Table(title=f"against the {validation.get('kind', 'reference')} solution "
                        "(max error / max analytic value)")
             vt.add_column("sample")
@@ -165,6 +172,10 @@ def run(
     if status == "failed":
         _error(f"run failed: {summary.get('message', 'no message')}")
         raise typer.Exit(EXIT_FAILED)
+    if summary.get("converged") is False:
+        _error(f"the coupling did not converge in {summary.get('iterations')} iterations; "
+               "results so far are written")
+        raise typer.Exit(EXIT_NOT_CONVERGED)
 
 
 @app.command()

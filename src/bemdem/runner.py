@@ -172,6 +172,12 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
 
         for name, setup in dems.items():
             if name in partners:
+                from bemdem.demfem_run import History, write_demfem_outputs
+
+                with prog.stage("output", f"writing DEM/FEM outputs of '{name}'"):
+                    files += write_demfem_outputs(setup, History(partners[name].history),
+                                                  out_dir, model.output.vtk,
+                                                  model.output.figures)
                 continue
             if hasattr(setup, "mesh"):
                 _run_demfem(name, setup, model, out_dir, prog, summary)

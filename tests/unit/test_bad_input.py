@@ -217,9 +217,9 @@ BAD_MODELS = {
         plate_yaml(probes="[[0.5, 0.5], [2, 2]]"),
         ["outside every region", "output.probes.0.points.1 [2.0, 2.0] ('p')"],
     ),
-    "interfaces-given": (
+    "interface-nodes-do-not-match": (
         TWO_PLATES_WITH_INTERFACE,
-        ["interfaces:", "not available", "remove `interfaces`"],
+        ["interface 'left-right:joint'", "do not match"],
     ),
 }
 

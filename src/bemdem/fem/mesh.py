@@ -240,12 +240,16 @@ def polygon_mesh(vertices, size: float, kind: str = "quad4",
       counts; given ``divisions`` that differ on opposite edges raise a ModelError.
       For tri3 each quad is cut into two triangles.
     * Any other polygon is meshed with gmsh (optional: ``pip install gmsh``), the edges
-      as transfinite curves with the counts above; quad4 recombines the triangles
-      (Blossom) into quadrilaterals only.  An all-quad mesh needs an even number of
-      boundary edges: for quad4 with default divisions whose sum is odd, the edge with
-      the longest element edge (``L_i / n_i``) gets one division more; odd given
-      divisions raise a ModelError.  Without gmsh, a ModelError says the polygon needs
-      gmsh or a mesh file (see ``read_mesh``).
+      as transfinite curves with the counts above; tri3 is a Frontal-Delaunay
+      triangulation, quad4 recombines the triangles (Blossom) into quadrilaterals only
+      (see ``_gmsh_mesh``: with even divisions on every edge an all-quad mesh is always
+      found; with odd ones the leftover triangles are paired off, which can fail for
+      coarse meshes near sharp corners, and a ModelError then suggests even divisions,
+      tri3 or a mesh file).  An all-quad mesh needs an even number of boundary edges:
+      for quad4 with default divisions whose sum is odd, the edge with the longest
+      element edge (``L_i / n_i``) gets one division more; odd given divisions raise a
+      ModelError.  Without gmsh, a ModelError says the polygon needs gmsh or a mesh
+      file (see ``read_mesh``).
 
     Raises GeometryError (a ModelError) for a degenerate or self-intersecting polygon.
     """
@@ -386,7 +390,11 @@ def _gmsh_mesh(gmsh, v: np.ndarray, n: list[int], size: float, kind: str) -> Fem
     mixed, last = [], ""
     result = None
     for alg in attempts:
-        nodes, elems, counts = _gmsh_try(gmsh, v, n, size, kind, alg, False)
+        try:
+            nodes, elems, counts = _gmsh_try(gmsh, v, n, size, kind, alg, False)
+        except Exception as exc:  # gmsh reports its failures as plain Exceptions
+            last = f"gmsh algorithm {alg}: {exc}"
+            continue
         if counts != n:
             last = f"gmsh gave edge divisions {counts}"
         elif list(elems) == [nen]:
@@ -397,10 +405,14 @@ def _gmsh_mesh(gmsh, v: np.ndarray, n: list[int], size: float, kind: str) -> Fem
             last = "gmsh left " + ", ".join(f"{len(e)} {'quads' if m == 4 else 'triangles'}"
                                             for m, e in elems.items())
     if result is None and kind == "quad4" and all(ni % 2 == 0 for ni in n):
-        nodes, elems, counts = _gmsh_try(gmsh, v, [ni // 2 for ni in n], 2 * size, kind, 8,
-                                         True)
-        if counts == n and list(elems) == [4]:
-            result = (nodes, elems[4])
+        try:
+            nodes, elems, counts = _gmsh_try(gmsh, v, [ni // 2 for ni in n], 2 * size,
+                                             kind, 8, True)
+        except Exception as exc:
+            last = f"gmsh subdivision: {exc}"
+        else:
+            if counts == n and list(elems) == [4]:
+                result = (nodes, elems[4])
     if result is None and kind == "quad4":
         for nodes, elems in sorted(mixed, key=lambda m: len(m[1].get(3, ()))):
             quads = _pair_off_triangles(nodes, elems)
@@ -410,9 +422,11 @@ def _gmsh_mesh(gmsh, v: np.ndarray, n: list[int], size: float, kind: str) -> Fem
         else:
             last += "; the leftover triangles could not be paired off"
     if result is None:
+        hint = ("other divisions" if kind == "tri3" else
+                "even divisions on every edge (always all-quad), tri3")
         raise ModelError(f"polygon_mesh: gmsh could not make a {kind}-only mesh of the "
-                         f"{k}-vertex polygon with divisions {n} ({last}); try "
-                         f"{'other divisions' if kind == 'tri3' else 'tri3'} or a mesh file")
+                         f"{k}-vertex polygon with divisions {n} ({last}); try {hint} "
+                         "or a mesh file")
     nodes, elements = result
     used = np.unique(elements)
     if len(used) != len(nodes):  # drop nodes that no element uses
