@@ -304,7 +304,8 @@ def test_nonexistent_model_file(tmp_path):
 
 def test_nonexistent_example_name(tmp_path):
     result, _ = run(tmp_path, None, "tunnel")
-    assert_clean_failure(result, "'tunnel'", "built-ins: compression, dem_block, demfem_column, horseshoe, kirsch, plate")
+    assert_clean_failure(result, "'tunnel'", "built-ins: compression, dem_block, "
+                         "demfem_column, horseshoe, kirsch, plate")
 
 
 def test_show_nonexistent_example():
