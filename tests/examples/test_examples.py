@@ -214,13 +214,15 @@ def test_plate_is_uniaxial(runs):
 # --------------------------------------------------------------------------- CLI behaviour
 
 
-def test_run_without_model_runs_kirsch(runs):
+def test_run_without_model_runs_the_papers_compression_test(runs):
     run = _ok(runs(None, *NO_OUTPUTS))
     summary = run.summary
     assert summary["status"] == "ok"
-    assert summary["name"] == "kirsch"
-    assert summary["validation"]["kind"] == "kirsch"
-    np.testing.assert_array_equal(run.probe_values(), _ok(runs("kirsch")).probe_values())
+    assert summary["name"] == "compression"
+    assert summary["converged"] is True and summary["iterations"] <= 6
+    assert summary["validation"]["kind"] == "uniaxial"
+    # the paper reports 0.02 %; the issue aims at 0.005 %
+    assert summary["validation"]["mean_relative_error"] < 5e-5
 
 
 def test_set_changes_the_result(runs):

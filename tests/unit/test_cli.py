@@ -47,6 +47,9 @@ def examples_dir(tmp_path, monkeypatch) -> Path:
         MODEL.replace("# Plate for the CLI tests", "# Kirsch hole").replace("cli-plate", "kirsch"),
         encoding="utf-8",
     )
+    (folder / "compression.yaml").write_text(
+        MODEL.replace("# Plate for the CLI tests", "# Compression test")
+        .replace("cli-plate", "compression"), encoding="utf-8")
     monkeypatch.setattr(load, "EXAMPLES_DIR", folder)
     return folder
 
@@ -100,7 +103,7 @@ def test_run_unknown_example(cli, examples_dir):
     result = cli.invoke(app, ["run", "nothing-here"])
     assert result.exit_code == 2
     assert "no file or built-in example named 'nothing-here'" in result.stderr
-    assert "built-ins: kirsch, plate" in result.stderr
+    assert "built-ins: compression, kirsch, plate" in result.stderr
     no_traceback(result)
 
 
@@ -176,7 +179,7 @@ def test_run_out_set_quiet(cli, model_file, fake_runner, tmp_path):
 def test_run_default_example(cli, examples_dir, fake_runner):
     result = cli.invoke(app, ["run", "--quiet"])
     assert result.exit_code == 0, result.output
-    assert fake_runner.calls[0]["model"].name == "kirsch"
+    assert fake_runner.calls[0]["model"].name == "compression"
 
 
 def test_run_repeatable_set(cli, model_file, fake_runner):
@@ -309,5 +312,5 @@ def test_show_unknown(cli, examples_dir):
     result = cli.invoke(app, ["show", "nope"])
     assert result.exit_code == 2
     assert "no built-in example named 'nope'" in result.stderr
-    assert "kirsch, plate" in result.stderr
+    assert "compression, kirsch, plate" in result.stderr
     no_traceback(result)

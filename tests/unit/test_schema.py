@@ -561,6 +561,7 @@ def test_load_builtin_and_default(tmp_path, monkeypatch):
     (examples / "kirsch.yaml").write_text(VALID_YAML.replace("plate-1", "kirsch"))
     (examples / "other.yaml").write_text(VALID_YAML.replace("plate-1", "other"))
     monkeypatch.setattr(load, "EXAMPLES_DIR", examples)
+    monkeypatch.setattr(load, "DEFAULT_EXAMPLE", "kirsch")
     monkeypatch.chdir(tmp_path)
     assert load_model(None).name == "kirsch"
     assert load_model("other").name == "other"

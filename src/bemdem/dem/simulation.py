@@ -183,11 +183,12 @@ class Simulation:
         return float(dt)
 
     def step(self, n: int = 1, load: float | Callable[[float], float] = 1.0,
-             check_every: int = 100) -> None:
+             check_every: int = 100, check_end: bool = True) -> None:
         """Advance ``n`` steps.
 
         ``load`` scales the external forces: a number, or a function of time (e.g. a
-        ramp).  Every ``check_every`` steps and at the end the state is checked for NaN.
+        ramp).  Every ``check_every`` steps and at the end (unless ``check_end`` is false:
+        the caller checks) the state is checked for NaN.
         """
         d, b, law = self.discs, self.bonds, self.law
         alpha = self.damping.coefficient if self.damping.kind == "local" else 0.0
@@ -222,7 +223,7 @@ class Simulation:
                 if not np.isfinite(drift):
                     self._check_finite()
                 self._rebuild()
-            if (k + 1) % check_every == 0 or k == n - 1:
+            if (k + 1) % check_every == 0 or (check_end and k == n - 1):
                 self._check_finite()
 
     def prescribe(self, prescribed: tuple[np.ndarray, np.ndarray], duration: float) -> None:

@@ -73,3 +73,15 @@ def penalty_energy(u_p, tied, ptr, idx, val, u_n, k_pen):
         e += 0.5 * k_pen[k] * (gx * gx + gy * gy)
     return e
 
+
+
+@njit(cache=True)
+def predictor(base_p, tied, fc_p, out_p, base_n, fc_n, out_n):
+    """``out_p = base_p`` plus the last tie forces ``fc_p`` on the tied particles;
+    ``out_n = base_n + fc_n``."""
+    out_p[:, :] = base_p
+    for k in range(tied.shape[0]):
+        out_p[tied[k], 0] += fc_p[k, 0]
+        out_p[tied[k], 1] += fc_p[k, 1]
+    out_n[:, :] = base_n
+    out_n += fc_n

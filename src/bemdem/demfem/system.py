@@ -28,9 +28,12 @@ from scipy.sparse.linalg import splu
 from bemdem.dem.simulation import Simulation
 from bemdem.demfem import _kernels as K
 from bemdem.errors import ModelError, SolverError
+from bemdem.fem import _kernels as FK
 from bemdem.fem.explicit import FemModel
 
 __all__ = ["DemFemSystem"]
+
+_DENSE = 1500  # tied particles up to which the tie matrix is inverted densely
 
 
 class DemFemSystem:
@@ -134,7 +137,13 @@ class DemFemSystem:
             dead = np.asarray(A.diagonal() <= 0).ravel()
             if np.any(dead):
                 A = A + sp.diags(dead.astype(float)).tocsc()
-            self._lu.append((splu(A), dead))
+            dead = dead if np.any(dead) else None
+            if A.shape[0] <= _DENSE:
+                # small ties: one dense inverse makes each step a mat-vec, cheaper than
+                # two sparse triangular solves through Python
+                self._lu.append((np.linalg.inv(A.toarray()), dead))
+            else:
+                self._lu.append((splu(A), dead))
         self._lu_key = key
 
     # ------------------------------------------------------------------ stepping
@@ -153,27 +162,30 @@ class DemFemSystem:
         if lagrange:
             self._factor()
             gap = np.zeros((len(self.tied), 2))
-        for _ in range(n):
+        mu = np.empty((len(self.tied), 2))
+        for k in range(n):
             s = float(load(sim.time)) if callable(load) else float(load)
             self._last_scale = s
             if lagrange:
                 # the last step's tie forces as predictor: the parts then see the unbalanced
                 # force of the coupled system, so local damping vanishes at equilibrium
-                sim.f_add[:] = self.base_p
-                sim.f_add[self.tied] += self._fc_p
-                fem.f_add[:] = self.base_n + self._fc_n
+                K.predictor(self.base_p, self.tied, self._fc_p, sim.f_add, self.base_n,
+                            self._fc_n, fem.f_add)
             else:
                 K.penalty_forces(d.u, self.tied, self._ptr, self._idx, self._val, fem.u,
                                  self.k_pen, self.base_p, self.base_n, sim.f_add, fem.f_add)
-            sim.step(1, load=s, check_every=1 << 30)
-            fem.step(1, scale=s)
+            sim.step(1, load=s, check_every=1 << 30, check_end=(k + 1) % 200 == 0)
+            FK.element_forces(fem.Ke, fem.mesh.elements, fem.u, fem._fe)
+            FK.gather_nodal(fem._fe, fem._ptr, fem._slot, fem.f_int)
+            FK.step(fem.u, fem.v, fem.mass, fem.fix, fem.vpres, fem.f_ext, s, fem.f_int,
+                    fem.f_add, fem.alpha, fem.dt)
+            fem.time += fem.dt
             if lagrange:
                 K.tie_gaps(d.v, self.tied, self._ptr, self._idx, self._val, fem.v, gap)
-                mu = np.empty_like(gap)
                 for c in range(2):
                     lu, dead = self._lu[c]
-                    rhs = np.where(dead, 0.0, gap[:, c])
-                    mu[:, c] = lu.solve(rhs)
+                    rhs = gap[:, c] if dead is None else np.where(dead, 0.0, gap[:, c])
+                    mu[:, c] = lu @ rhs if isinstance(lu, np.ndarray) else lu.solve(rhs)
                 K.apply_impulses(mu, self.tied, self._ptr, self._idx, self._val,
                                  self._inv_mp, self._inv_mn, self.dt, d.v, d.u, fem.v, fem.u,
                                  self._fc_p, self._fc_n)

@@ -37,7 +37,7 @@ __all__ = [
 EXAMPLES_DIR = Path(__file__).parent / "examples"
 
 #: Example used when no model is given.
-DEFAULT_EXAMPLE = "kirsch"
+DEFAULT_EXAMPLE = "compression"
 
 
 # --------------------------------------------------------------------------- YAML
