@@ -268,9 +268,24 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
         from bemdem.output import figures
 
         with prog.stage("figures", "drawing figures"):
-            if regions:
+            demfem = {n: st for n, st in dem_results.items() if hasattr(st, "mesh")}
+            if regions or demfem:
                 files.append(figures.plot_model(out_dir / "model.png", model.name, regions,
-                                                probes).name)
+                                                probes, demfem).name)
+            if "coupling" in summary:
+                c = summary["coupling"]
+                files.append(figures.plot_convergence(
+                    out_dir / "convergence.png", c["residuals"], c["force_residuals"],
+                    float(model.coupling.tolerance), f"{model.name}: coupling "
+                    f"({model.coupling.accelerator.get('type')})").name)
+            if (model.reference is not None and model.reference.kind == "uniaxial"
+                    and probes):
+                from bemdem.validation import uniaxial_profile
+
+                y, uy, yr, ur = uniaxial_profile(model, pts, u)
+                files.append(figures.plot_profile(
+                    out_dir / "uniaxial.png", y, uy, yr, ur,
+                    f"{model.name}: vertical displacement along the probes").name)
             for name, (gp, tri, gu, gs) in fields.items():
                 files.append(figures.plot_field(out_dir / f"{name}_field.png", name,
                                                 regions[name], solutions[name], gp, tri, gu,

@@ -108,12 +108,24 @@ def compare(model, regions, solutions) -> tuple[dict, dict]:
     return out, curves
 
 
+def _uniaxial_modulus(model) -> float:
+    mat = model.materials[model.reference.material]
+    return float(mat.E) / (1 - float(mat.nu) ** 2) if model.plane == "strain" else float(mat.E)
+
+
+def uniaxial_profile(model, points: np.ndarray, u: np.ndarray):
+    """Probe heights and u_y, and the analytic line over their range: (y, uy, y_ref, u_ref)."""
+    ref = model.reference
+    y = points[:, 1]
+    yr = np.linspace(min(float(ref.base), y.min()), y.max(), 200)
+    return y, u[:, 1], yr, -float(ref.pressure) * (yr - float(ref.base)) / _uniaxial_modulus(model)
+
+
 def compare_uniaxial(model, points: np.ndarray, u: np.ndarray) -> dict:
     """Probe displacements against the column solution ``u_y = -p (y - base) / E'``:
     mean and max of ``|u_y - u_ref| / |u_ref|`` over the probes above the base."""
     ref = model.reference
-    mat = model.materials[ref.material]
-    E = float(mat.E) / (1 - float(mat.nu) ** 2) if model.plane == "strain" else float(mat.E)
+    E = _uniaxial_modulus(model)
     y = points[:, 1] - float(ref.base)
     keep = (y > 1e-12 * max(np.ptp(points[:, 1]), 1.0)) & np.isfinite(u[:, 1])
     u_ref = -float(ref.pressure) * y[keep] / E

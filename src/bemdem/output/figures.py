@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.tri as mtri  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_model", "plot_field", "plot_probes", "plot_reference"]
+__all__ = ["plot_model", "plot_field", "plot_probes", "plot_reference", "plot_profile",
+           "plot_convergence"]
 
 
 def _boundary_lines(mesh, u=None, scale=0.0):
@@ -31,10 +32,39 @@ def _boundary_lines(mesh, u=None, scale=0.0):
     return lines
 
 
-def plot_model(path: Path, model_name: str, regions: dict, probes) -> Path:
-    """The subdomains with their elements, nodes, edge names and probe points."""
+def _draw_demfem(ax, name: str, setup, col) -> None:
+    """Discs (tied ones shaded), the FEM mesh and its weight."""
+    from matplotlib.collections import EllipseCollection, LineCollection
+
+    sim = setup.system.sim
+    n = setup.n_real
+    x, r = sim.discs.x0[:n], sim.discs.radius[:n]
+    tied = np.zeros(n, bool)
+    tied[setup.system.tied[setup.system.tied < n]] = True
+    face = np.where(tied[:, None], [0.75, 0.75, 0.95, 1.0], [0.85, 0.85, 0.85, 1.0])
+    ax.add_collection(EllipseCollection(2 * r, 2 * r, 0.0, units="xy", offsets=x,
+                                        offset_transform=ax.transData, facecolors=face,
+                                        edgecolors="0.45", linewidths=0.3))
+    m = setup.mesh
+    el = m.elements
+    segs = np.concatenate([m.nodes[np.stack([el[:, k], el[:, (k + 1) % el.shape[1]]], 1)]
+                           for k in range(el.shape[1])])
+    ax.add_collection(LineCollection(segs, colors=col, linewidths=0.7,
+                                     label=f"{name}: FEM zone ({len(el)} {m.kind})"))
+    ax.plot([], [], "o", mfc=(0.85, 0.85, 0.85), mec="0.45",
+            label=f"{name}: {n} discs ({len(setup.system.tied)} tied, shaded)")
+    ax.update_datalim(np.vstack([x - r[:, None], x + r[:, None], m.nodes]))
+    ax.autoscale_view()
+
+
+def plot_model(path: Path, model_name: str, regions: dict, probes,
+               demfem: dict | None = None) -> Path:
+    """The subdomains with their elements, nodes, edge names and probe points; DEM/FEM
+    subdomains with their discs and FEM mesh (the paper's Figure 2a)."""
     fig, ax = plt.subplots(figsize=(7, 6))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (name, setup) in enumerate((demfem or {}).items()):
+        _draw_demfem(ax, name, setup, colors[(len(regions) + k) % len(colors)])
     for k, (name, reg) in enumerate(regions.items()):
         col = colors[k % len(colors)]
         m = reg.mesh
@@ -152,5 +182,51 @@ def plot_reference(path: Path, kind: str, curves: dict, radius: float) -> Path:
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_profile(path: Path, y: np.ndarray, uy: np.ndarray, y_ref: np.ndarray,
+                 uy_ref: np.ndarray, title: str) -> Path:
+    """Vertical displacement along the vertical axis against the analytic solution, and
+    the relative error (the paper's Figure 2b)."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.2))
+    a.plot(uy_ref, y_ref, "-", color="0.3", lw=1.5, label="analytic")
+    a.plot(uy, y, "o", ms=4, label="bemdem")
+    a.set_xlabel("u_y (m)")
+    a.set_ylabel("y (m)")
+    a.legend(fontsize=8)
+    ref = np.interp(y, y_ref, uy_ref)
+    ok = np.abs(ref) > 0
+    b.semilogx(np.abs(uy[ok] - ref[ok]) / np.abs(ref[ok]), y[ok], "o-", ms=4)
+    b.set_xlabel("|u_y - u_y,analytic| / |u_y,analytic|")
+    b.set_ylabel("y (m)")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_convergence(path: Path, residuals, force_residuals, tolerance: float,
+                     title: str) -> Path:
+    """Eq. 24 residual and force mismatch against the iteration."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    it = np.arange(1, len(residuals) + 1)
+    ax.semilogy(it, np.maximum(residuals, 1e-300), "o-", label="eq. 24: |u - u_prev| / |u|")
+    if force_residuals is not None and len(force_residuals):
+        ax.semilogy(it, np.maximum(force_residuals, 1e-300), "s--", ms=4,
+                    label="force mismatch |f_a + f_b| / |f|")
+    ax.axhline(tolerance, color="k", lw=0.8, ls=":", label=f"tolerance {tolerance:g}")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("residual")
+    ax.set_xticks(it)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
