@@ -15,6 +15,7 @@ from scipy.spatial import cKDTree
 
 from bemdem.bem.partner import BemPartner
 from bemdem.coupling import (
+    Condition,
     Interface,
     accelerator_from_config,
     couple,
@@ -24,7 +25,7 @@ from bemdem.demfem.region import DemFemRegion
 from bemdem.errors import ModelError, SolverError
 from bemdem.model.schema import Model
 
-__all__ = ["interface_divisions", "build_partners", "run_coupling"]
+__all__ = ["interface_divisions", "build_partners", "run_coupling", "run_condensed"]
 
 
 def _key(k: int, iface) -> str:
@@ -116,11 +117,56 @@ def build_partners(model: Model, regions: dict, dems: dict, progress=None):
     return partners, ifaces
 
 
+def run_condensed(model: Model, partners: dict, ifaces: list) -> dict:
+    """``coupling.mode: condensed``: each BEM region's ``F = F0 + K u`` (eqs. 13-22) acts as
+    a boundary operator on the FE nodes of its DEM/FEM neighbour inside the explicit loop,
+    so one quasi-static run solves the coupled problem; the BEM interface displacements
+    are then the FE nodes'.  Returns what ``summary.json`` records."""
+    import time
+
+    where = "coupling.mode: condensed"
+    neighbour: dict[str, str] = {}
+    for iface in ifaces:
+        kinds = {s: type(partners[s]) for s in iface.sides}
+        bem = [s for s, k in kinds.items() if k is BemPartner]
+        dfm = [s for s, k in kinds.items() if k is DemFemRegion]
+        if len(bem) != 1 or len(dfm) != 1:
+            raise ModelError(f"{where} needs every interface between a BEM region and a "
+                             f"dem_fem subdomain ({iface.key} is not)")
+        if neighbour.setdefault(bem[0], dfm[0]) != dfm[0]:
+            raise ModelError(f"{where}: BEM region {bem[0]!r} touches two DEM/FEM subdomains; "
+                             "it can be condensed into one only")
+    if not neighbour:
+        raise ModelError(f"{where} needs an interface between a BEM region and a dem_fem one")
+    for bem, dfm in neighbour.items():
+        p, d = partners[bem], partners[dfm]
+        ids = np.full(len(p.cond.nodes), -1, dtype=np.int64)
+        for key, rows in p._rows.items():
+            ids[rows] = d.edges[key]
+        if np.any(ids < 0):
+            raise ModelError(f"{where}: BEM region {bem!r} has interface nodes without FE nodes")
+        d.system.add_operator(ids, p.cond.F0, p.cond.K)
+    t0 = time.perf_counter()
+    out = {"mode": "condensed", "subdomains": {}}
+    for dfm in sorted(set(neighbour.values())):
+        d = partners[dfm]
+        d.solve({})
+        out["subdomains"][dfm] = d.last_cost()
+    for bem, dfm in neighbour.items():
+        p, d = partners[bem], partners[dfm]
+        conds = {key: Condition("dirichlet", d.system.fem.u[d.edges[key]].copy())
+                 for key in p._rows}
+        p.solve(conds)
+    ratios = [c.get("unbalanced_ratio") or 0.0 for c in out["subdomains"].values()]
+    out["seconds"] = time.perf_counter() - t0
+    out["converged"] = bool(max(ratios) < 1e-4)
+    out["unbalanced_ratio"] = float(max(ratios))
+    return out
+
+
 def run_coupling(model: Model, partners: dict, ifaces: list, progress=None):
     """The solving sequence and the iteration; returns (result, sequence)."""
     cs = model.coupling
-    if cs.mode == "condensed":
-        raise ModelError("coupling.mode: condensed is not available yet; use iterative")
     seq = solving_sequence_of(partners, ifaces)
     try:
         acc = accelerator_from_config(cs.accelerator)

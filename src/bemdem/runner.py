@@ -272,7 +272,7 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
             if regions or demfem:
                 files.append(figures.plot_model(out_dir / "model.png", model.name, regions,
                                                 probes, demfem).name)
-            if "coupling" in summary:
+            if "coupling" in summary and "residuals" in summary["coupling"]:
                 c = summary["coupling"]
                 files.append(figures.plot_convergence(
                     out_dir / "convergence.png", c["residuals"], c["force_residuals"],
@@ -342,6 +342,24 @@ def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict) ->
     for name, p in partners.items():
         if hasattr(p, "condense_seconds"):
             summary["subdomains"].setdefault(name, {})["condense_seconds"] = p.condense_seconds
+    if model.coupling.mode == "condensed":
+        from bemdem.coupled_run import run_condensed
+
+        with prog.stage("coupling", "solving with the BEM condensed into the DEM/FEM loop"):
+            info = run_condensed(model, partners, ifaces)
+        summary["coupling"] = info
+        summary["converged"] = info["converged"]
+        summary["iterations"] = 0
+        for name, p in partners.items():
+            if name in dems:
+                from bemdem.dem.driver import History
+                from bemdem.demfem_run import demfem_summary
+
+                summary["subdomains"][name] = demfem_summary(dems[name], History(p.history))
+        if not info["converged"]:
+            summary["notes"].append("condensed run ended out of equilibrium (unbalanced ratio "
+                                    f"{info['unbalanced_ratio']:.3g})")
+        return partners
     try:
         with prog.stage("coupling", f"iterating {len(partners)} subdomains "
                         f"({model.coupling.accelerator.get('type', '?')})"):

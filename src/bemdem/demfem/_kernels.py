@@ -85,3 +85,16 @@ def predictor(base_p, tied, fc_p, out_p, base_n, fc_n, out_n):
         out_p[tied[k], 1] += fc_p[k, 1]
     out_n[:, :] = base_n
     out_n += fc_n
+
+
+@njit(cache=True)
+def boundary_operator(ids, F0, Kc, u, scale, out):
+    """A condensed neighbour on nodes ``ids``: ``out[ids] -= scale F0 + K u_ids``, the
+    force the neighbour exerts when its own force is ``F = F0 + K u`` (``F0`` [2m],
+    ``K`` [2m, 2m], x and y interleaved)."""
+    m2 = F0.shape[0]
+    for a in range(m2):
+        f = scale * F0[a]
+        for b in range(m2):
+            f += Kc[a, b] * u[ids[b // 2], b % 2]
+        out[ids[a // 2], a % 2] -= f

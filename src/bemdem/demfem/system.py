@@ -109,6 +109,30 @@ class DemFemSystem:
         sim.dt = fem.dt = self.dt
         self._lu_key = None
         self._last_scale = 0.0
+        self.operators: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def add_operator(self, ids: np.ndarray, F0: np.ndarray, Kc: np.ndarray) -> None:
+        """Attach a condensed neighbour ``F = F0 + K u`` on the FE nodes ``ids`` (paper eqs.
+        13-22, used as a boundary operator inside the explicit loop: the coupled problem
+        then needs no outer iteration).  ``F0`` is ramped with the loads; ``K`` acts at
+        once.  The time step is lowered if ``K`` would make it unstable (Gershgorin:
+        ``lambda <= (2 / dt_crit)^2 + max_i sum_j |K_ij| / m_i``), with a note."""
+        ids = np.ascontiguousarray(ids, dtype=np.int64)
+        Kc = np.ascontiguousarray(Kc, dtype=np.float64)
+        F0 = np.ascontiguousarray(np.asarray(F0, float).reshape(-1))
+        if Kc.shape != (2 * len(ids), 2 * len(ids)) or F0.shape != (2 * len(ids),):
+            raise ModelError(f"boundary operator: K {Kc.shape} and F0 {F0.shape} do not fit "
+                             f"{len(ids)} nodes")
+        self.operators.append((ids, F0, Kc))
+        m = np.repeat(self.fem.mass[ids], 2)
+        lam_k = float((np.abs(Kc).sum(axis=1) / m).max())
+        dt_c = 2.0 / np.sqrt((2.0 / self.dt_crit) ** 2 + lam_k)
+        if self.dt > 0.8 * dt_c:
+            self.notes.append(f"time step lowered from {self.dt:.4g} s to {0.8 * dt_c:.4g} s "
+                              "for the stiffness of the condensed neighbour")
+            self.dt = 0.8 * dt_c
+            self.sim.dt = self.fem.dt = self.dt
+        self.dt_crit = dt_c
 
     # ------------------------------------------------------------------ set-up
     def _penalty_step(self, dt0: float) -> float:
@@ -174,6 +198,8 @@ class DemFemSystem:
             else:
                 K.penalty_forces(d.u, self.tied, self._ptr, self._idx, self._val, fem.u,
                                  self.k_pen, self.base_p, self.base_n, sim.f_add, fem.f_add)
+            for ids, F0, Kc in self.operators:
+                K.boundary_operator(ids, F0, Kc, fem.u, s, fem.f_add)
             sim.step(1, load=s, check_every=1 << 30, check_end=(k + 1) % 200 == 0)
             FK.element_forces(fem.Ke, fem.mesh.elements, fem.u, fem._fe)
             FK.gather_nodal(fem._fe, fem._ptr, fem._slot, fem.f_int)
