@@ -92,8 +92,14 @@ def build_partners(model: Model, regions: dict, dems: dict, progress=None):
     ref_points = {}
     for iface in ifaces:
         for s in iface.sides:
-            if s in partners:
-                ref_points.setdefault(iface.key, partners[s].interface_nodes(iface.key))
+            if s not in partners:
+                continue
+            pts = partners[s].interface_nodes(iface.key)
+            if iface.key in ref_points:  # the second BEM side lists them as the first does
+                partners[s].reorder(iface.key, _match(ref_points[iface.key], pts,
+                                                      f"interface {iface.key}"))
+            else:
+                ref_points[iface.key] = pts
     for name, edges in fem_edges.items():
         setup = dems[name]
         qs = setup.spec.quasi_static

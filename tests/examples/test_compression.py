@@ -57,3 +57,94 @@ def test_not_converging_is_not_a_crash(tmp_path):
     assert s["converged"] is False
     assert len(s["residuals"]) == 2
     assert (out / "probes.csv").is_file()
+
+
+def test_condensed_mode_agrees_with_the_iteration(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    r1, it, _ = _run(tmp_path / "a")
+    r2, co, _ = _run(tmp_path / "b", ["coupling.mode=condensed"])
+    assert r1.exit_code == 0 and r2.exit_code == 0, r2.output
+    assert co["coupling"]["mode"] == "condensed" and co["converged"] is True
+    assert co["coupling"]["subdomains"]["lower"]["steps"] > 0
+    # both solve the same discrete problem: the results agree within the tolerance
+    e1 = it["validation"]["mean_relative_error"]
+    e2 = co["validation"]["mean_relative_error"]
+    assert abs(e1 - e2) < 1e-4
+    assert co["validation"]["max_relative_error"] < 1e-3
+
+
+THREE = """
+name: three
+materials:
+  rock: {E: 1.0e11, nu: 0.0, density: 2700.0}
+subdomains:
+  top:
+    type: bem
+    material: rock
+    boundary:
+      - polygon: [[0, 0.75], [0.5, 0.75], [0.5, 1.0], [0, 1.0]]
+        names: [upper_joint, right, load, left]
+        element: linear
+        size: 0.05
+    conditions: [{on: load, pressure: 5.0e7}]
+  middle:
+    type: bem
+    material: rock
+    boundary:
+      - polygon: [[0, 0.5], [0.5, 0.5], [0.5, 0.75], [0, 0.75]]
+        names: [lower_joint, right, upper_joint, left]
+        element: linear
+        size: 0.05
+  base:
+    type: dem_fem
+    material: rock
+    fem:
+      boundary:
+        polygon: [[0, 0.35], [0.5, 0.35], [0.5, 0.5], [0, 0.5]]
+        names: [fem_end, right, lower_joint, left]
+      size: 0.05
+    dem:
+      region:
+        polygon: [[0, 0], [0.5, 0], [0.5, 0.45], [0, 0.45]]
+        names: [bottom, right, dem_end, left]
+      packing: {kind: square, radius: 0.025}
+    quasi_static: {ramp: 0.002, total: 0.004}
+    conditions: [{on: bottom, displacement: [0.0, 0.0]}]
+interfaces:
+  - {between: [top, middle], on: upper_joint}
+  - {between: [middle, base], on: lower_joint}
+coupling: {accelerator: {type: iqn-ils}, tolerance: 1.0e-5}
+reference: {kind: uniaxial, base: 0.0, pressure: 5.0e7, material: rock}
+output:
+  probes: [{name: axis, points: [[0.25, 0.1], [0.25, 0.3], [0.25, 0.6], [0.25, 0.9]]}]
+  vtk: false
+  figures: false
+"""
+
+
+def test_three_subdomains_in_a_chain(tmp_path):
+    path = tmp_path / "three.yaml"
+    path.write_text(THREE)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["run", str(path), "--out", str(out), "--quiet"])
+    assert r.exit_code == 0, r.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["converged"] is True
+    # only the DEM/FEM base is supported: it takes Neumann conditions, the middle region
+    # Dirichlet below and (then supported) Neumann above, the top Dirichlet
+    assert s["sequence"]["order"] == ["base", "middle", "top"]
+    assert s["sequence"]["solve_order"] == ["top", "middle", "base"]
+    cond = s["sequence"]["conditions"]
+    assert cond["middle-base:lower_joint"] == {"middle": "dirichlet", "base": "neumann"}
+    assert cond["top-middle:upper_joint"] == {"top": "dirichlet", "middle": "neumann"}
+    assert s["validation"]["max_relative_error"] < 1e-4
+
+
+def test_interface_with_a_quadratic_bem_edge_is_refused(tmp_path):
+    path = tmp_path / "three.yaml"
+    path.write_text(THREE.replace("element: linear\n        size: 0.05\n  base",
+                                  "element: quadratic\n        size: 0.05\n  base"))
+    r = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "o"), "--quiet"])
+    assert r.exit_code == 2
+    assert "must have linear elements" in r.stderr and "subdomains.middle" in r.stderr

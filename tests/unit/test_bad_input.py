@@ -218,8 +218,30 @@ BAD_MODELS = {
         ["outside every region", "output.probes.0.points.1 [2.0, 2.0] ('p')"],
     ),
     "interface-nodes-do-not-match": (
-        TWO_PLATES_WITH_INTERFACE,
-        ["interface 'left-right:joint'", "do not match"],
+        TWO_PLATES_WITH_INTERFACE.replace(
+            "names: [base, side, top, joint]}", "names: [base, side, top, joint], size: 0.3}"),
+        ["interface left-right:joint", "do not match", "unmatched on the first side"],
+    ),
+    "interface-naming-a-missing-subdomain": (
+        TWO_PLATES_WITH_INTERFACE.replace("between: [left, right]", "between: [left, middle]"),
+        ["interfaces.0.between", "no subdomain named 'middle'"],
+    ),
+    "interface-on-a-missing-edge": (
+        TWO_PLATES_WITH_INTERFACE.replace("on: joint}]", "on: seam}]"),
+        ["interfaces.0.on", "no edge named 'seam'"],
+    ),
+    "relaxation-out-of-range": (
+        TWO_PLATES_WITH_INTERFACE + "coupling: {accelerator: {type: constant, alpha: 1.5}}\n",
+        ["coupling.accelerator", "alpha"],
+    ),
+    "no-supported-subdomain": (
+        TWO_PLATES_WITH_INTERFACE.replace("conditions: [{on: base, displacement: [0, 0]}]",
+                                          "conditions: [{on: top, pressure: 1.0e6}]"),
+        ["supported"],
+    ),
+    "beta-out-of-range": (
+        TWO_PLATES_WITH_INTERFACE + "coupling: {beta: 0}\n",
+        ["coupling.beta"],
     ),
 }
 

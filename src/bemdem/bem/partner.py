@@ -40,6 +40,10 @@ class BemPartner:
         self._u = np.zeros((len(self.cond.nodes), 2))
         self._cost = {}
 
+    def reorder(self, key: str, order: np.ndarray) -> None:
+        """List interface ``key``'s nodes in the order ``order`` (indices into them)."""
+        self._rows[key] = self._rows[key][np.asarray(order)]
+
     def is_supported(self) -> bool:
         return bool(self.cond.supported)
 
