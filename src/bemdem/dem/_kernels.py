@@ -487,5 +487,8 @@ def strain_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, ft, state, ci, cj, kn_c, 
                     continue
                 fn = -k_n * ov
                 f_t = _frictional(fn, f_t, k_t, vt, dt, mu)
-            e += 0.5 * fn * fn / k_n + 0.5 * f_t * f_t / k_t
+            if k_n > 0.0:
+                e += 0.5 * fn * fn / k_n
+            if k_t > 0.0:
+                e += 0.5 * f_t * f_t / k_t
     return e

@@ -14,6 +14,13 @@ zone (bridging domain, Xiao & Belytschko 2004, eqs. 6-8):
 zone (its end), ``d_F`` the distance to the part of the FEM zone's boundary inside the
 DEM region.  Boundary parts the two regions share (the lateral sides of a column, say)
 are the union's outer boundary and are not ends.
+
+The discs seldom fill their region to its end (a lattice has whole rows): given the
+discs, the DEM's end is taken where their material ends, ``d_D(x) = min_s (|x - s| -
+g_s)`` over the end's sample points ``s``, ``g_s`` the gap from ``s`` to the nearest disc
+surface; without it the sliver between the last discs and the region's end would carry
+only the FEM's share ``1 - alpha`` of the stiffness (a column with a gap of 1.5 radii over
+an overlap of 5 diameters read 2.8% too compliant in the FEM zone).
 """
 
 from __future__ import annotations
@@ -61,12 +68,15 @@ class Bridging:
     kind : "linear", "smooth" (C1 cubic) or "none" (alpha = 1 in all the DEM region: the
         unweighted overlap, twice as stiff there; kept for comparison)
     spacing : sampling of the boundaries (the distance error is at most spacing / 2)
+    particles : (centres [n, 2], radii [n]) of the discs: the DEM's end is where their
+        material ends (see the module docstring)
     """
 
     dem: Region2D
     fem: Region2D
     kind: str = "linear"
     spacing: float | None = None
+    particles: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self):
         if self.kind not in ("linear", "smooth", "none"):
@@ -87,6 +97,16 @@ class Bridging:
         if fem_end.size == 0:
             raise ModelError("the FEM zone does not end inside the DEM region: no part of its "
                              "boundary lies inside it, so the weights cannot rise to one")
+        self._gap = np.zeros(len(dem_end))
+        if self.particles is not None:
+            x, r = (np.asarray(a, float) for a in self.particles)
+            d, i = cKDTree(x).query(dem_end)
+            gap = np.maximum(d - r[i], 0.0)
+            # the smallest gap within two radii along the end: the front of the discs'
+            # material, not its scallops between discs
+            near = cKDTree(dem_end).query_ball_point(dem_end, 2.0 * float(r.max()))
+            self._gap = np.array([gap[k].min() for k in near])
+        self._k = min(32, len(dem_end))
         self._td, self._tf, self._tol = cKDTree(dem_end), cKDTree(fem_end), tol
 
     def in_dem(self, points) -> np.ndarray:
@@ -102,7 +122,9 @@ class Bridging:
         both = np.flatnonzero(self.in_dem(p) & self.in_fem(p))
         if self.kind == "none" or both.size == 0:
             return a
-        dd, _ = self._td.query(p[both])
+        dk, ik = self._td.query(p[both], k=self._k)
+        dk, ik = dk.reshape(len(both), -1), ik.reshape(len(both), -1)
+        dd = np.maximum((dk - self._gap[ik]).min(axis=1), 0.0)
         df, _ = self._tf.query(p[both])
         s = dd / np.maximum(dd + df, 1e-300)
         a[both] = s if self.kind == "linear" else s * s * (3.0 - 2.0 * s)

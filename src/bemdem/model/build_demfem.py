@@ -187,10 +187,15 @@ def _nodal_forces(mesh: FemMesh, ids: np.ndarray, edge, traction, pressure, t: f
     return f
 
 
-def _anchor(discs: Discs, bonds: Bonds, ids: np.ndarray, feet: np.ndarray):
+def _anchor(discs: Discs, bonds: Bonds, ids: np.ndarray, feet: np.ndarray,
+            free: np.ndarray):
     """Append a fixed anchor disc at each foot point, bonded to disc ``ids`` by a bond of
     its centre-to-foot length ``d`` with the stiffnesses scaled by ``2 r / d`` (a bond of
-    length ``2 r`` over a length ``d``)."""
+    length ``2 r`` over a length ``d``).  ``free`` [k, 2]: components left free by the
+    condition; the anchor bond's spring along a free direction is removed (a roller:
+    the normal spring when the edge normal is free, the tangential one when the edge's
+    direction is).  Anchors that slide would leave a soft mode of sliding anchors and
+    rotating discs, which grew unstable in long runs."""
     n = discs.n
     k = len(ids)
     r = discs.radius[ids]
@@ -208,8 +213,22 @@ def _anchor(discs: Discs, bonds: Bonds, ids: np.ndarray, feet: np.ndarray):
                        np.column_stack([ids, n + np.arange(k)])])
     kn_b = bonds.kn[0] if bonds.n else 1.0
     kt_b = bonds.kt[0] if bonds.n else 1.0
-    kn = np.concatenate([bonds.kn, kn_b * scale])
-    kt = np.concatenate([bonds.kt, kt_b * scale])
+    nrm = (feet - discs.x0[ids]) / d[:, None]
+    keep_n = np.ones(k)
+    keep_t = np.ones(k)
+    for c in range(2):
+        along = np.abs(nrm[:, c]) > 1 - 1e-6   # the normal is this axis
+        across = np.abs(nrm[:, c]) < 1e-6      # the edge runs along this axis
+        f = free[:, c]
+        keep_n[f & along] = 0.0
+        keep_t[f & across] = 0.0
+        bad = f & ~along & ~across
+        if np.any(bad):
+            raise ModelError("a displacement condition with a null component on an edge "
+                             "that is not parallel to x or y cannot anchor the discs; give "
+                             "both components")
+    kn = np.concatenate([bonds.kn, kn_b * scale * keep_n])
+    kt = np.concatenate([bonds.kt, kt_b * scale * keep_t])
     return new, Bonds.between(x0, pairs, kn, kt)
 
 
@@ -239,15 +258,16 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     t = float(model.thickness)
     dem_region, dem_edge_geo = region_edges(spec.dem.region, f"{label}.dem.region")
     mesh, fem_region, fem_edge_geo = _fem_zone(spec, label, divisions)
+    pk, cal, bonds, law, cell = pack_and_bond(model, spec.material, dem_region,
+                                              spec.dem.packing, spec.dem.bonds, f"{label}.dem")
     try:
         bridging = Bridging(dem_region, fem_region, spec.overlap.weighting,
                             spacing=0.25 * float(min(spec.dem.packing.radius
                                                      or spec.dem.packing.r_min,
-                                                     spec.fem.size or np.inf)))
+                                                     spec.fem.size or np.inf)),
+                            particles=(pk.positions, pk.radii))
     except ModelError as exc:
         raise ModelError(f"{label}.overlap: {exc}") from None
-    pk, cal, bonds, law, cell = pack_and_bond(model, spec.material, dem_region,
-                                              spec.dem.packing, spec.dem.bonds, f"{label}.dem")
     pos, r = pk.positions, pk.radii
     rmax = float(r.max())
     discs = Discs.from_packing(pos, r, float(mat.density), t)
@@ -313,7 +333,7 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
         disp = np.concatenate(anchor_disp)
         ids, first = np.unique(ids, return_index=True)
         feet, disp = feet[first], disp[first]
-        discs, bonds = _anchor(discs, bonds, ids, feet)
+        discs, bonds = _anchor(discs, bonds, ids, feet, np.isnan(disp))
     n_all = discs.n
     dmask, dtarget = np.zeros((n_all, 2), bool), np.zeros((n_all, 2))
     if anchor_ids:
