@@ -12,7 +12,10 @@ from bemdem.dem.measure import mean_displacement, mean_stress_circle
 from bemdem.dem.output import plot_damage, write_bonds_vtk, write_particles_vtk
 from bemdem.model.build_dem import DemSetup
 
-__all__ = ["run_dem", "dem_probes", "write_history"]
+__all__ = ["run_dem", "dem_probes", "write_history", "SHORT_RAMP_STEPS"]
+
+#: steps over which ``quasi_static: {tolerance}`` moves prescribed displacements
+SHORT_RAMP_STEPS = 200
 
 
 def run_dem(setup: DemSetup, out_dir: Path, vtk: bool = True) -> tuple[History, list[str]]:
@@ -42,11 +45,10 @@ def run_dem(setup: DemSetup, out_dir: Path, vtk: bool = True) -> tuple[History, 
         hist = ramp_and_hold(sim, float(qs.ramp), float(qs.total), progress=snapshot,
                              prescribed=setup.prescribed)
     else:
-        mask, target = setup.prescribed
-        d = sim.discs
-        d.fix[:, :2] |= mask.astype(np.int8)
-        d.u[mask] += target[mask]
-        d.vpres[:, :2][mask] = 0.0
+        # displacements moved over a short ramp, not jumped: the bonds' tangential springs
+        # are incremental (f_t += k_t v_t dt) and would not see a jump
+        short = SHORT_RAMP_STEPS * sim.dt
+        ramp_and_hold(sim, short, short, prescribed=setup.prescribed)
         hist = run_to_equilibrium(sim, float(qs.tolerance), max_steps=qs.max_steps,
                                   progress=snapshot)
     return hist, files

@@ -10,7 +10,7 @@ import numpy as np
 from bemdem.dem.driver import History, ramp_and_hold, run_to_equilibrium
 from bemdem.dem.measure import mean_displacement, mean_stress_circle
 from bemdem.dem.output import plot_damage, write_bonds_vtk, write_particles_vtk
-from bemdem.dem_run import plot_history, write_history
+from bemdem.dem_run import SHORT_RAMP_STEPS, plot_history, write_history
 from bemdem.demfem.overlap import shape_functions
 from bemdem.fem.explicit import _b_matrices
 from bemdem.model.build_demfem import DemFemSetup
@@ -26,7 +26,8 @@ def run_demfem(setup: DemFemSetup, progress=None) -> History:
     if qs.tolerance is None:
         return ramp_and_hold(system, float(qs.ramp), float(qs.total), progress=progress,
                              prescribed=setup.prescribed)
-    system.prescribe(setup.prescribed, 0.0)
+    short = SHORT_RAMP_STEPS * system.dt  # the bonds' shear springs must see the motion
+    ramp_and_hold(system, short, short, prescribed=setup.prescribed)
     return run_to_equilibrium(system, float(qs.tolerance), max_steps=qs.max_steps,
                               progress=progress)
 

@@ -52,14 +52,22 @@ class _Progress:
         if self.quiet:
             yield
         else:
-            with self.console.status(text):
+            with self.console.status(text) as st:
+                self._status, self._text = st, text
                 yield
+            self._status = None
             self.console.print(f"[green]done[/] {text} ({time.perf_counter() - t0:.2f} s)")
         self.timings[key] = self.timings.get(key, 0.0) + time.perf_counter() - t0
 
     def note(self, text: str) -> None:
         if not self.quiet:
             self.console.print(text)
+
+    def update(self, text: str) -> None:
+        """Show ``text`` beside the running stage's title."""
+        st = getattr(self, "_status", None)
+        if st is not None:
+            st.update(f"{self._text}: {text}")
 
 
 def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
@@ -335,10 +343,15 @@ def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict) ->
             prog.note(f"  iteration {ev.get('iteration')}: residual (eq. 24) "
                       f"{r if r is None else format(r, '.3g')}")
         elif "partner" in ev:
-            prog.note(f"  iteration {ev.get('iteration')}: solved '{ev['partner']}'")
+            prog.note(f"  iteration {ev.get('iteration')}: solved '{ev['partner']}' "
+                      f"({ev.get('seconds', 0.0):.2f} s)")
+
+    def dem_progress(diag):
+        prog.update(f"DEM/FEM t = {diag['time']:.4g} s, step {diag['step']}, unbalanced "
+                    f"ratio {diag['unbalanced_ratio']:.2g}")
 
     with prog.stage("condense", "condensing the BEM regions onto their interfaces"):
-        partners, ifaces = build_partners(model, regions, dems)
+        partners, ifaces = build_partners(model, regions, dems, progress=dem_progress)
     for name, p in partners.items():
         if hasattr(p, "condense_seconds"):
             summary["subdomains"].setdefault(name, {})["condense_seconds"] = p.condense_seconds

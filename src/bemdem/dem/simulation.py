@@ -102,6 +102,7 @@ class Simulation:
         self._cft = np.zeros(0)
         self._cptr_first = np.zeros(n + 1, dtype=np.int64)
         self.rebuilds = 0
+        self._hold_at = -1
         self._rebuild()
         self.fvec = np.zeros((n, 2))
         self.f_add = np.zeros((n, 2))
@@ -213,6 +214,8 @@ class Simulation:
                         self._x_build, self.fvec, self.work, self._drift)
             self.time += self.dt
             self.steps += 1
+            if self.steps == self._hold_at:
+                self.hold()
             if self.walls:
                 for w in range(len(self.walls)):
                     vel = self.walls[w].velocity
@@ -228,15 +231,16 @@ class Simulation:
 
     def prescribe(self, prescribed: tuple[np.ndarray, np.ndarray], duration: float) -> None:
         """Move the degrees of freedom ``mask`` [n, 2] by ``target`` [n, 2] from where they
-        are, at a constant velocity over ``duration`` s (at once if 0); :meth:`hold` stops
-        them."""
+        are, at a constant velocity over ``duration`` s; :meth:`hold` stops them.  With
+        ``duration <= 0`` they move in one step and are then held: the bonds' tangential
+        springs are incremental (``f_t += k_t v_t dt``) and must see the motion."""
         mask, target = prescribed
         d = self.discs
         d.fix[:, :2] |= mask.astype(np.int8)
         self._moving = mask.copy()
         if duration <= 0:
-            d.u[mask] += target[mask]
-            d.vpres[:, :2][mask] = 0.0
+            d.vpres[:, :2][mask] = (target / self.dt)[mask]
+            self._hold_at = self.steps + 1
         else:
             d.vpres[:, :2][mask] = (target / duration)[mask]
 

@@ -38,24 +38,50 @@ from bemdem.fem.mesh import FemMesh
 __all__ = ["Bridging", "shape_functions", "tie_operator"]
 
 
-def _boundary_samples(region: Region2D, spacing: float) -> np.ndarray:
-    """Points along the region's boundary curves at most ``spacing`` apart."""
+def _boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
+    """Straight pieces [m, 2, 2] (start, end) along the region's boundary curves, at most
+    ``spacing`` long (chords of the circles of an annulus)."""
+    out = []
     if region.circle is not None:
         cx, cy, rin, rout = region.circle
-        out = []
         for r in (rin, rout):
             if r > 0:
                 n = max(64, int(np.ceil(2 * np.pi * r / spacing)))
-                th = 2 * np.pi * np.arange(n) / n
-                out.append(np.column_stack([cx + r * np.cos(th), cy + r * np.sin(th)]))
+                th = 2 * np.pi * np.arange(n + 1) / n
+                p = np.column_stack([cx + r * np.cos(th), cy + r * np.sin(th)])
+                out.append(np.stack([p[:-1], p[1:]], axis=1))
         return np.vstack(out)
-    out = []
     for ring in (region.outer, *region.holes):
         for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
             n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
-            s = np.arange(n)[:, None] / n
-            out.append(a + s * (b - a))
+            s = np.arange(n + 1)[:, None] / n
+            p = a + s * (b - a)
+            out.append(np.stack([p[:-1], p[1:]], axis=1))
     return np.vstack(out)
+
+
+def _segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` [m, 2] to segments ``seg`` [m, k, 2, 2] -> [m, k]."""
+    a, b = seg[:, :, 0], seg[:, :, 1]
+    v = b - a
+    w = p[:, None, :] - a
+    t = np.clip(np.sum(w * v, axis=2) / np.maximum(np.sum(v * v, axis=2), 1e-300), 0, 1)
+    return np.linalg.norm(w - t[..., None] * v, axis=2)
+
+
+class _Ends:
+    """The pieces of one region's end, each with a gap subtracted from its distance."""
+
+    def __init__(self, pieces: np.ndarray, gap: np.ndarray):
+        self.pieces, self.gap = pieces, gap
+        self.tree = cKDTree(pieces.mean(axis=1))
+        self.k = min(16, len(pieces))
+
+    def distance(self, p: np.ndarray) -> np.ndarray:
+        _, ik = self.tree.query(p, k=self.k)
+        ik = ik.reshape(len(p), -1)
+        d = _segment_distance(p, self.pieces[ik]) - self.gap[ik]
+        return np.maximum(d.min(axis=1), 0.0)
 
 
 @dataclass
@@ -67,7 +93,8 @@ class Bridging:
     dem, fem : the particles' region and the FEM zone
     kind : "linear", "smooth" (C1 cubic) or "none" (alpha = 1 in all the DEM region: the
         unweighted overlap, twice as stiff there; kept for comparison)
-    spacing : sampling of the boundaries (the distance error is at most spacing / 2)
+    spacing : length of the boundary pieces the ends are cut into (distances to them are
+        exact: straight edges are exact, circles are chords of that length)
     particles : (centres [n, 2], radii [n]) of the discs: the DEM's end is where their
         material ends (see the module docstring)
     """
@@ -85,10 +112,10 @@ class Bridging:
         scale = max(self.dem._scale(), self.fem._scale())
         h = self.spacing or 1e-3 * scale
         tol = 1e-7 * scale
-        sd = _boundary_samples(self.dem, h)
-        sf = _boundary_samples(self.fem, h)
-        dem_end = sd[self.fem.contains(sd, margin=tol)]
-        fem_end = sf[self.dem.contains(sf, margin=tol)]
+        sd = _boundary_pieces(self.dem, h)
+        sf = _boundary_pieces(self.fem, h)
+        dem_end = sd[self.fem.contains(sd.mean(axis=1), margin=tol)]
+        fem_end = sf[self.dem.contains(sf.mean(axis=1), margin=tol)]
         if dem_end.size == 0 and fem_end.size == 0:
             raise ModelError("the DEM region and the FEM zone do not overlap")
         if dem_end.size == 0:
@@ -97,17 +124,21 @@ class Bridging:
         if fem_end.size == 0:
             raise ModelError("the FEM zone does not end inside the DEM region: no part of its "
                              "boundary lies inside it, so the weights cannot rise to one")
-        self._gap = np.zeros(len(dem_end))
+        gap = np.zeros(len(dem_end))
         if self.particles is not None:
             x, r = (np.asarray(a, float) for a in self.particles)
-            d, i = cKDTree(x).query(dem_end)
-            gap = np.maximum(d - r[i], 0.0)
+            mid = dem_end.mean(axis=1)
+            d, i = cKDTree(x).query(mid)
+            g = np.maximum(d - r[i], 0.0)
             # the smallest gap within two radii along the end: the front of the discs'
             # material, not its scallops between discs
-            near = cKDTree(dem_end).query_ball_point(dem_end, 2.0 * float(r.max()))
-            self._gap = np.array([gap[k].min() for k in near])
-        self._k = min(32, len(dem_end))
-        self._td, self._tf, self._tol = cKDTree(dem_end), cKDTree(fem_end), tol
+            near = cKDTree(mid).query_ball_point(mid, 2.0 * float(r.max()))
+            gap = np.array([g[k].min() for k in near])
+            # below a tenth of a radius the gap is the packing's clearance, not a sliver
+            gap[gap < 0.1 * float(r.min())] = 0.0
+        self._dem_end = _Ends(dem_end, gap)
+        self._fem_end = _Ends(fem_end, np.zeros(len(fem_end)))
+        self._tol = tol
 
     def in_dem(self, points) -> np.ndarray:
         return self.dem.contains(np.asarray(points, float), margin=-self._tol)
@@ -122,10 +153,8 @@ class Bridging:
         both = np.flatnonzero(self.in_dem(p) & self.in_fem(p))
         if self.kind == "none" or both.size == 0:
             return a
-        dk, ik = self._td.query(p[both], k=self._k)
-        dk, ik = dk.reshape(len(both), -1), ik.reshape(len(both), -1)
-        dd = np.maximum((dk - self._gap[ik]).min(axis=1), 0.0)
-        df, _ = self._tf.query(p[both])
+        dd = self._dem_end.distance(p[both])
+        df = self._fem_end.distance(p[both])
         s = dd / np.maximum(dd + df, 1e-300)
         a[both] = s if self.kind == "linear" else s * s * (3.0 - 2.0 * s)
         return a

@@ -100,9 +100,12 @@ class DemFemRegion:
             hist = ramp_and_hold(s, float(self.ramp), float(self.total), progress=self.progress,
                                  prescribed=prescribed)
         else:
-            s.prescribe(prescribed, 0.0)
+            # moved over a short ramp: the bonds' incremental shear springs must see it
+            short = 200 * s.dt
+            first = ramp_and_hold(s, short, short, prescribed=prescribed)
             hist = run_to_equilibrium(s, float(self.tolerance), max_steps=self.max_steps,
                                       progress=self.progress)
+            hist.rows = first.rows + hist.rows
         self.history += hist.rows
         self.solves += 1
         _, r_n = s.residuals(include_fixed=True)

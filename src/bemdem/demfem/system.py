@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
@@ -34,6 +35,7 @@ from bemdem.fem.explicit import FemModel
 __all__ = ["DemFemSystem"]
 
 _DENSE = 1500  # tied particles up to which the tie matrix is inverted densely
+SERIAL_BELOW = 20_000  # particles + FE nodes below which the kernels run on one thread
 
 
 class DemFemSystem:
@@ -102,7 +104,7 @@ class DemFemSystem:
         if dt is None:
             dt = safety * self.dt_crit
         if not 0 < dt <= self.dt_crit:
-            raise ModelError(f"time step {dt:.4g} s is above the critical step "
+            raise ModelError(f"time_step.dt = {dt:.4g} s is above the critical step "
                              f"{self.dt_crit:.4g} s of the DEM/FEM system (DEM "
                              f"{sim.dt_crit:.4g} s, FEM {fem.dt_crit:.4g} s)")
         self.dt = float(dt)
@@ -180,7 +182,24 @@ class DemFemSystem:
         return self.sim.steps
 
     def step(self, n: int = 1, load: float | Callable[[float], float] = 1.0) -> None:
-        """Advance ``n`` steps; ``load`` scales the ramped loads (``f_ext`` of both parts)."""
+        """Advance ``n`` steps; ``load`` scales the ramped loads (``f_ext`` of both parts).
+
+        Systems of fewer than ``SERIAL_BELOW`` particles and nodes run the kernels on one
+        thread: there the fork-join of a parallel kernel costs more than its work, and on
+        a busy machine it waits for the slowest thread (measured: 40 us per step idle on
+        two threads, ten times that with another process on the second core).
+        """
+        small = self.sim.discs.n + self.fem.u.shape[0] < SERIAL_BELOW
+        threads = numba.get_num_threads()
+        if small and threads > 1:
+            numba.set_num_threads(1)
+        try:
+            self._step(n, load)
+        finally:
+            if small and threads > 1:
+                numba.set_num_threads(threads)
+
+    def _step(self, n: int, load) -> None:
         sim, fem, d = self.sim, self.fem, self.sim.discs
         lagrange = self.constraint == "lagrange"
         if lagrange:

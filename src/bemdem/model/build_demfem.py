@@ -349,6 +349,13 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
             untied=np.arange(n_all) >= n_real)
     except ModelError as exc:
         raise ModelError(f"{label}: {exc}") from None
+    h = float(np.sqrt(np.median(np.abs(mesh.areas()))))
+    if h < 2.0 * float(np.mean(r)) * (1 - 1e-9):
+        system.notes.append(
+            f"FEM elements ({h:.3g} m) are smaller than the disc spacing "
+            f"({2 * float(np.mean(r)):.3g} m): FE nodes between tied discs are held only by "
+            "the FEM's weight 1 - alpha, which makes the overlap too compliant (4% in a "
+            "column with elements of one radius); use elements of at least one diameter")
     system.fem.f_ext[:] = f_nodes
     system.fem.f_ext[fmask] = 0.0
     coord = mean_coordination(n_real, np.column_stack([bonds.i, bonds.j])[

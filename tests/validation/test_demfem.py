@@ -1,0 +1,633 @@
+"""Validation of the DEM/FEM overlap (bridging domain, paper section 4.2) from the physics.
+
+Bonded discs (DEM) overlap an explicit FEM zone; across the overlap the DEM weight alpha
+falls from 1 to 0 and the FEM's ``1 - alpha`` rises, so that the overlap is neither twice
+as stiff nor twice as heavy, and the discs whose centre is in the FEM zone are tied to the
+FE field.  What is checked, each against a figure the physics fixes:
+
+1. statics: a column's compliance is that of the homogeneous column (no double stiffness);
+2. the unweighted overlap is too stiff by the overlap's share, ``L_o / (2 H)``;
+3. a uniform strain passes through the overlap unchanged (patch test);
+4. without damping the energy is kept (to the leapfrog's O(dt) oscillation) and the
+   momentum exactly;
+5. a pulse crosses from the FEM zone into the discs with little reflection, at the wave
+   speed of each part;
+6. the reactions of a displacement, applied as loads, give the displacement back.
+
+Units SI; E = 100 GPa, rho = 2700 kg/m^3, plane strain, thickness 1 m.  Small loads (strain
+about 1e-5) keep the discs' geometric non-linearity (their bonds follow the current
+positions) below 1e-5 of the response.
+
+The models are small (a few hundred discs) and run on one numba thread (fixture below): on
+a shared two-core machine the parallel kernels' threads otherwise wait on each other and on
+the other processes (a 0.3 s relaxation was seen to take 70 s).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numba
+import numpy as np
+import pytest
+from scipy.integrate import quad
+from scipy.spatial import ConvexHull
+
+from bemdem.dem.driver import ramp_and_hold, run_to_equilibrium
+from bemdem.dem.packing import Region2D
+from bemdem.demfem_run import run_demfem
+from bemdem.model import validate_model
+from bemdem.model.build_dem import build_dem
+from bemdem.model.build_demfem import build_demfem
+
+E = 1.0e11
+RHO = 2700.0
+P = 1.0e6  # Pa: strain 1e-5
+SQ3 = np.sqrt(3.0)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
+
+
+# --------------------------------------------------------------------------- models
+
+
+def _model(sub: dict, nu: float = 0.0, name: str = "sub"):
+    return validate_model({
+        "name": "demfem-validation", "plane": "strain",
+        "materials": {"rock": {"E": E, "nu": nu, "density": RHO}},
+        "subdomains": {name: sub}, "output": {"vtk": False, "figures": False},
+    })
+
+
+def demfem(fem_poly, dem_poly, *, packing="square", r=0.0125, size=0.025, nu=0.0,
+           weighting="linear", constraint="lagrange", penalty=1.0, damping="local",
+           conditions=(), tol=1e-9, fem_names=None, dem_names=None):
+    sub = {
+        "type": "dem_fem", "material": "rock",
+        "fem": {"boundary": {"polygon": [list(map(float, p)) for p in fem_poly]},
+                "element": "quad4", "size": size},
+        "dem": {"region": {"polygon": [list(map(float, p)) for p in dem_poly]},
+                "packing": {"kind": packing, "radius": r},
+                "bonds": {"kn": "auto", "kt": "auto"},
+                "damping": {"kind": damping, "coefficient": 0.7}},
+        "overlap": {"weighting": weighting, "constraint": constraint, "penalty": penalty},
+        "quasi_static": {"tolerance": tol},
+        "conditions": list(conditions),
+    }
+    if fem_names:
+        sub["fem"]["boundary"]["names"] = fem_names
+    if dem_names:
+        sub["dem"]["region"]["names"] = dem_names
+    return build_demfem(_model(sub, nu), "sub")
+
+
+def column(*, W=0.5, H=0.5, y_f=0.35, y_e=0.45, **kw):
+    """FEM zone ``[0, W] x [y_f, H]`` on top of discs in ``[0, W] x [0, y_e]``; pressure P on
+    top, roller base (``[null, 0]``), the FEM zone's left side a symmetry plane."""
+    conditions = [{"on": "base", "displacement": [None, 0.0]},
+                  {"on": "fleft", "displacement": [0.0, None]},
+                  {"on": "top", "pressure": P}]
+    return demfem([[0, y_f], [W, y_f], [W, H], [0, H]], [[0, 0], [W, 0], [W, y_e], [0, y_e]],
+                  fem_names=["fem_end", "fright", "top", "fleft"],
+                  dem_names=["base", "dright", "dem_end", "dleft"],
+                  conditions=conditions, **kw)
+
+
+@functools.cache
+def solved_column(**kw):
+    """A column relaxed to an unbalanced-force ratio of 1e-9 (cached: several tests)."""
+    setup = column(**kw)
+    run_demfem(setup)
+    return setup
+
+
+def top_displacement(setup) -> float:
+    return float(setup.system.fem.u[setup.fem_edges["top"], 1].mean())
+
+
+def row_mean(setup, y: float) -> float:
+    """Mean u_y of the real discs whose centre is on the row at height y."""
+    d = setup.sim.discs
+    n = setup.n_real
+    sel = np.abs(d.x0[:n, 1] - y) < 1e-9
+    assert sel.sum() > 2, y
+    return float(d.u[:n][sel, 1].mean())
+
+
+def plane_strain_moduli(nu: float):
+    """E' = E / (1 - nu^2) (uniaxial stress in plane strain) and lambda + 2 mu."""
+    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = E / (2 * (1 + nu))
+    return E / (1 - nu**2), lam + 2 * mu
+
+
+# --------------------------------------------------------------------------- 1. statics
+
+
+@pytest.mark.parametrize("r, size", [(0.025, 0.05), (0.0125, 0.025)])
+def test_square_column_has_the_compliance_of_the_homogeneous_column(r, size):
+    """Square lattice, nu = 0 (kt = kn, E = kn / t): the lattice fills its region exactly
+    (cells of 2r, the last row's cells end on the DEM region's end) and has E exactly, so
+    the column 0.5 m high must shorten by p H / E whatever the overlap (0.35 to 0.45)
+    does, if the weights split the stiffness without a gap or a double count."""
+    setup = solved_column(packing="square", r=r, size=size)
+    compliance = -top_displacement(setup) / P
+    assert compliance / (0.5 / E) == pytest.approx(1.0, rel=5e-4)
+    # and the lattice part below the overlap strains by p / E
+    rows = r + 2 * r * np.arange(100)
+    y1, y2 = rows[np.argmin(np.abs(rows - 0.1))], rows[np.argmin(np.abs(rows - 0.3))]
+    strain = (row_mean(setup, y1) - row_mean(setup, y2)) / (y2 - y1)
+    assert strain / (P / E) == pytest.approx(1.0, rel=5e-4)
+
+
+@pytest.mark.xfail(strict=True, reason="elements finer than the particle spacing: the FE "
+                   "nodes between tied discs are held only by the FEM's weight 1 - alpha; "
+                   "the column reads 4% too compliant (r = 0.025, size 0.025)")
+def test_square_column_with_elements_finer_than_the_discs():
+    """The same column with elements half the particle spacing (r = 0.025, size 0.025):
+    the physics (the homogeneous column's p H / E) does not depend on the mesh."""
+    setup = solved_column(packing="square", r=0.025, size=0.025)
+    assert -top_displacement(setup) / P / (0.5 / E) == pytest.approx(1.0, rel=5e-4)
+
+
+@functools.cache
+def hex_lattice_modulus(nu: float) -> float:
+    """Axial modulus of a hexagonal-lattice column 0.5 m wide (r = 0.0125 m) measured on a
+    pure-DEM column 1 m high (``type: dem``, roller base, left side a symmetry plane,
+    pressure P on top): the width-averaged strain between two rows 0.4 m apart in the
+    middle, far from both ends."""
+    r = 0.0125
+    sub = {"type": "dem", "material": "rock",
+           "region": {"polygon": [[0, 0], [0.5, 0], [0.5, 1.0], [0, 1.0]],
+                      "names": ["base", "right", "top", "left"]},
+           "packing": {"kind": "hexagonal", "radius": r},
+           "bonds": {"kn": "auto", "kt": "auto"},
+           "damping": {"kind": "local", "coefficient": 0.7},
+           "quasi_static": {"tolerance": 1e-9},
+           "conditions": [{"on": "base", "displacement": [None, 0.0]},
+                          {"on": "left", "displacement": [0.0, None]},
+                          {"on": "top", "pressure": P}]}
+    setup = build_dem(_model(sub, nu), "sub")
+    setup.sim.prescribe(setup.prescribed, 0.0)
+    run_to_equilibrium(setup.sim, 1e-8, max_steps=200_000)
+    d = setup.sim.discs
+    ys = r + np.arange(8, 28, 18) * SQ3 * r  # rows 8 and 26 (same parity), 0.39 m apart
+    u = [d.u[np.abs(d.x0[:, 1] - y) < 1e-9, 1].mean() for y in ys]
+    return float(P * (ys[1] - ys[0]) / (u[0] - u[1]))
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.2])
+def test_hexagonal_lattice_column_modulus(nu):
+    """Rows of 20 and 19 discs alternate across the 0.5 m width, so 19 cells carry the
+    load between two rows where the infinite lattice has 20 per 0.5 m: the column's
+    modulus is 19/20 of the calibrated continuum's E' = E / (1 - nu^2).  This is the DEM
+    reference of the coupled hexagonal column below."""
+    Ep, _ = plane_strain_moduli(nu)
+    assert hex_lattice_modulus(nu) == pytest.approx(Ep * 19 / 20, rel=2e-3)
+
+
+def hex_segment(setup, nu: float):
+    """Coupled hexagonal column: (measured, reference) shortening from the disc row next to
+    y = 0.2 (in the DEM-only part, 0.15 below the FEM zone's end) to the top.
+
+    Reference: over ``[y_a, y_f]`` the lattice's own modulus E_D (the pure-DEM column's,
+    :func:`hex_lattice_modulus`); over the overlap the two in parallel,
+    ``alpha E_D + (1 - alpha) E'`` with alpha linear from 1 at the FEM zone's end y_f to
+    0 where the lattice's material ends, ``y_m`` = the last row + half a row spacing (the
+    discs do not reach the DEM region's end: the hexagonal rows leave a sliver); above
+    ``y_m`` the FEM alone, E'.  Only the segment is compared: the discs' bottom row is
+    anchored at the base by half-length bonds, which the pure-DEM column (held at the disc
+    centres) does not have."""
+    r = 0.0125
+    hrow = SQ3 * r
+    Ep, _ = plane_strain_moduli(nu)
+    E_D = hex_lattice_modulus(nu)
+    rows = r + np.arange(40) * hrow
+    ja = int(np.argmin(np.abs(rows - 0.2))) // 2 * 2
+    y_a, y_f, H = rows[ja], 0.35, 0.5
+    y_m = rows[rows <= 0.45 - r + 1e-12].max() + hrow / 2
+    L_o = y_m - y_f
+    overlap = quad(lambda y: 1.0 / (E_D * (y_m - y) / L_o + Ep * (y - y_f) / L_o), y_f, y_m)[0]
+    reference = P * ((y_f - y_a) / E_D + overlap + (H - y_m) / Ep)
+    return row_mean(setup, y_a) - top_displacement(setup), reference
+
+
+@pytest.mark.xfail(strict=True, reason="the hexagonal rows do not line up with the FEM "
+                   "zone's end nor the DEM region's end: the coupled segment reads 0.8% (nu = "
+                   "0) and 1.2% (nu = 0.2) too compliant; see test_hexagonal_overlap_error_"
+                   "falls_with_the_particle_size")
+@pytest.mark.parametrize("nu", [0.0, 0.2])
+def test_hexagonal_column_has_the_compliance_of_its_parts(nu):
+    """Hexagonal lattice (nu = 0 and 0.2, plane strain): the coupled column's shortening
+    above a DEM row equals the pure-DEM lattice's over the DEM-only part plus the
+    weighted mixture over the overlap plus the FEM's above it (see :func:`hex_segment`),
+    within 0.1%."""
+    setup = solved_column(packing="hexagonal", r=0.0125, size=0.025, nu=nu)
+    measured, reference = hex_segment(setup, nu)
+    assert measured / reference == pytest.approx(1.0, rel=1e-3)
+
+
+def test_hexagonal_overlap_error_falls_with_the_particle_size():
+    """Whatever the hexagonal column's error is, it is the overlap's discretisation: with
+    the same overlap and discs of half the radius (and elements to match) it must fall,
+    by at least half, and stay under 1% at r = 0.0125."""
+    errors = []
+    for r, size in [(0.0125, 0.025), (0.00625, 0.0125)]:
+        setup = solved_column(packing="hexagonal", r=r, size=size)
+        hrow = SQ3 * r
+        rows = r + np.arange(200) * hrow
+        ja = int(np.argmin(np.abs(rows - 0.2))) // 2 * 2
+        y_a, y_f, H = rows[ja], 0.35, 0.5
+        y_m = rows[rows <= 0.45 - r + 1e-12].max() + hrow / 2
+        n = round(0.5 / (2 * r))
+        E_D = E * (n - 1) / n  # the lattice's modulus, as measured above for r = 0.0125
+        L_o = y_m - y_f
+        overlap = quad(lambda y, E_D=E_D, L_o=L_o, y_m=y_m, y_f=y_f: 1.0 / (
+            E_D * (y_m - y) / L_o + E * (y - y_f) / L_o), y_f, y_m)[0]
+        reference = P * ((y_f - y_a) / E_D + overlap + (H - y_m) / E)
+        measured = row_mean(setup, y_a) - top_displacement(setup)
+        errors.append(abs(measured / reference - 1))
+    assert errors[0] < 1e-2
+    assert errors[1] < 0.5 * errors[0], errors
+
+
+def test_roller_base_lets_the_discs_spread():
+    """A roller (``displacement: [null, 0]``) on the discs' base holds u_y only: with
+    nu = 0.2 the column is in uniaxial stress, so the base row spreads laterally as much
+    as a row half-way up (u_x = nu / (1 - nu) p / E' x in plane strain)."""
+    setup = solved_column(packing="hexagonal", r=0.0125, size=0.025, nu=0.2)
+    d = setup.sim.discs
+    n = setup.n_real
+    Ep, _ = plane_strain_moduli(0.2)
+    expected = 0.2 / 0.8 * P / Ep  # lateral strain
+    for y in (0.0125, 0.0125 + 8 * SQ3 * 0.0125):
+        row = np.flatnonzero(np.abs(d.x0[:n, 1] - y) < 1e-9)
+        slope = np.polyfit(d.x0[row, 0], d.u[row, 0], 1)[0]
+        assert slope / expected == pytest.approx(1.0, rel=0.05), y
+
+
+# --------------------------------------------------------------------------- 2. weighting
+
+
+@pytest.mark.parametrize("r, size", [(0.025, 0.05), (0.0125, 0.025)])
+def test_unweighted_overlap_is_too_stiff_by_the_overlap_share(r, size):
+    """Without weights the overlap (L_o = 0.1 m of H = 0.5 m) has the DEM's and the FEM's
+    full stiffness in parallel, 2E: the column's compliance drops from H / E to
+    (H - L_o / 2) / E, by L_o / (2 H) = 10%, if both carry strain over all of it.  Both
+    surely do between the first and the last row of tied discs, r inside either end (the
+    FEM zone's end is a free surface up to the first tied row, the discs' last half cells
+    beyond the last one): the doubled length lies between L_o - 2 r and L_o, the drop
+    between (L_o - 2 r) / (2 H) and L_o / (2 H).  (Measured: 6.25% for r = 0.025, 8.2% for
+    r = 0.0125: L_o - 1.5 r.)  The weighted column is the homogeneous one (test above)."""
+    weighted = -top_displacement(solved_column(packing="square", r=r, size=size)) / P
+    unweighted = -top_displacement(solved_column(packing="square", r=r, size=size,
+                                                 weighting="none")) / P
+    drop = 1 - unweighted / weighted
+    L_o, H = 0.1, 0.5
+    assert (L_o - 2 * r) / (2 * H) < drop < L_o / (2 * H)
+
+
+# --------------------------------------------------------------------------- 3. patch test
+
+
+def _rotate(points, deg):
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.asarray(points, float) @ np.array([[c, s], [-s, c]])
+
+
+STRAIN = np.array([[1.0e-5, 0.3e-5], [0.3e-5, -0.5e-5]])  # symmetric: no rotation
+
+
+def patch_block(deg, **kw):
+    """A 0.4 x 0.4 block rotated by ``deg``: discs in local t in [0, 0.25], the FEM zone in
+    t in [0.15, 0.4]; the overlap is the strip 0.15 < t < 0.25 (4 diameters of r = 0.0125).
+    The structured mesh turns with the block, the lattice stays on the axes."""
+    dem = _rotate([[0, 0], [0.4, 0], [0.4, 0.25], [0, 0.25]], deg)
+    fem = _rotate([[0, 0.15], [0.4, 0.15], [0.4, 0.4], [0, 0.4]], deg)
+    return demfem(fem, dem, tol=1e-10, **kw)
+
+
+def run_patch(setup, strain=STRAIN, band=0.05):
+    """Impose ``u = strain x`` on everything within ``band`` of the block's outer boundary
+    (FE nodes; untied discs, translations and rotations, theta = 0; tied discs there keep
+    theta = 0 and follow their nodes), ramped over 200 steps so that the bonds' incremental
+    shear springs see it, then relax to an unbalanced ratio of 1e-10.  Returns the largest
+    displacement errors of the discs and of the FE nodes, relative to max |u|."""
+    system = setup.system
+    d = system.sim.discs
+    X = setup.mesh.nodes
+    n = setup.n_real
+    pts = np.vstack([setup.dem_region.outer, setup.fem_region.outer])
+    hull = Region2D(pts[ConvexHull(pts).vertices])  # the block's outer boundary
+    on_n = ~hull.contains(X, margin=band)
+    on_p = ~hull.contains(d.x0, margin=band)
+    on_p[n:] = False
+    d.fix[on_p, 2] = 1
+    on_p[system.tied] = False
+    prescribed = {"dem": (np.repeat(on_p[:, None], 2, 1), d.x0 @ strain.T),
+                  "fem": (np.repeat(on_n[:, None], 2, 1), X @ strain.T)}
+    ramp = 200 * system.dt
+    ramp_and_hold(system, ramp, ramp, prescribed=prescribed)
+    run_to_equilibrium(system, 1e-10, max_steps=100_000)
+    exact_p, exact_n = d.x0[:n] @ strain.T, X @ strain.T
+    scale = np.abs(exact_n).max()
+    return (float(np.abs(d.u[:n] - exact_p).max() / scale),
+            float(np.abs(system.fem.u - exact_n).max() / scale), scale)
+
+
+def test_patch_test_aligned_overlap_lagrange_is_exact():
+    """Overlap parallel to the lattice rows and the element rows (deg = 0), the discs at
+    the element centres: a uniform strain must come out uniform in every disc and node
+    (to 1e-6 of max |u|: the relaxation's tolerance and the bonds' geometric
+    non-linearity at strain 1e-5 are below that), with zero tie gaps."""
+    setup = patch_block(0.0)
+    err_p, err_n, scale = run_patch(setup)
+    assert np.abs(setup.system.gaps()).max() < 1e-12 * scale
+    assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
+
+
+@pytest.mark.xfail(strict=True, reason="ghost forces: with the overlap inclined to the "
+                   "lattice the weighted DEM's load transfer at the tied discs does not "
+                   "match the weighted FEM's at the nodes; errors 2e-3 (discs) and 3e-2 "
+                   "(square) or 5e-3 (hexagonal) (nodes) of max |u|")
+@pytest.mark.parametrize("packing", ["square", "hexagonal"])
+def test_patch_test_inclined_overlap_lagrange_is_exact(packing):
+    """The same block rotated by 30 degrees (the lattice stays on the axes, so the strip
+    cuts it obliquely): uniform strain in, uniform strain out, to 1e-6 of max |u|."""
+    setup = patch_block(30.0, packing=packing)
+    err_p, err_n, _ = run_patch(setup)
+    assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
+
+
+def test_patch_test_inclined_overlap_lagrange_keeps_the_tie():
+    """Whatever the field, the multipliers hold every tied disc on the FE field (gaps at
+    round-off) and the relaxed state is in equilibrium."""
+    setup = patch_block(30.0)
+    _, _, scale = run_patch(setup)
+    assert np.abs(setup.system.gaps()).max() < 1e-12 * scale
+    assert setup.system.unbalanced_ratio() < 1e-10
+
+
+def test_patch_test_penalty_error_falls_with_the_penalty():
+    """A penalty tie lets the discs part from the FE field by the gap g = f / k_p that
+    carries the load share across the weights, so a uniform strain does not pass exactly;
+    the error must fall as the penalty kappa rises (kappa = 1, 2, 4; the largest the
+    stability bound allows here), the multipliers' limit being exact (aligned block).
+    The gaps are largest at the overlap's ends, where k_p ~ alpha (1 - alpha) vanishes:
+    a boundary layer, so they fall like kappa^-1/2 there (measured 2.7%, 1.9%, 1.4% of
+    max |u|), not like 1 / kappa."""
+    errors = []
+    for kappa in (1.0, 2.0, 4.0):
+        setup = patch_block(0.0, constraint="penalty", penalty=kappa)
+        assert setup.system.penalty == kappa  # not lowered: the comparison is clean
+        err_p, err_n, scale = run_patch(setup)
+        errors.append((np.abs(setup.system.gaps()).max() / scale, err_p, err_n))
+    errors = np.array(errors)
+    assert np.all(errors[0] > 1e-3)  # a penalty is not a multiplier
+    assert np.all(np.diff(errors, axis=0) < 0)
+    # at least the boundary layer's kappa^-1/2 (within 10%)
+    assert np.all(errors[1:] < 1.1 * errors[:-1] / np.sqrt(2))
+
+
+def test_penalty_tie_adds_a_compliance_inversely_proportional_to_the_penalty():
+    """In the column the penalty springs k_p = kappa kn 4 alpha (1 - alpha) carry the load
+    share from the FEM into the discs in series with the rest: the column is more
+    compliant than the homogeneous one (multipliers) by an excess inversely proportional
+    to kappa (kappa = 1, 2, 4: halving the excess each time, within 5%)."""
+    exact = 0.5 / E
+    excess = []
+    for kappa in (1.0, 2.0, 4.0):
+        setup = solved_column(packing="square", r=0.0125, size=0.025, constraint="penalty",
+                              penalty=kappa)
+        assert setup.system.penalty == kappa
+        excess.append(-top_displacement(setup) / P / exact - 1)
+    assert excess[0] > 0
+    assert excess[0] / excess[1] == pytest.approx(2.0, rel=0.05)
+    assert excess[1] / excess[2] == pytest.approx(2.0, rel=0.05)
+
+
+# --------------------------------------------------------------------------- 4. conservation
+
+
+def _free_block(constraint):
+    return demfem([[0, 0.15], [0.3, 0.15], [0.3, 0.3], [0, 0.3]],
+                  [[0, 0], [0.3, 0], [0.3, 0.2], [0, 0.2]], damping="none",
+                  constraint=constraint)
+
+
+@pytest.mark.parametrize("constraint", ["lagrange", "penalty"])
+def test_free_block_keeps_energy_and_momentum(constraint):
+    """A free block (no support, no load, no damping: the FEM zone then has none either)
+    given a translation plus a smooth velocity field (tied discs on the FE field's): over
+    4000 steps the total energy stays within 1% (the kinetic energy uses half-step
+    velocities: an O(dt) oscillation, no drift) and the momentum at its initial value to
+    round-off (all forces, ties included, are equal and opposite)."""
+    setup = _free_block(constraint)
+    system = setup.system
+    assert system.fem.alpha == 0.0
+    d, fem = system.sim.discs, system.fem
+
+    def field(x):
+        return np.column_stack([0.3 + 0.5 * np.sin(np.pi * x[:, 1] / 0.3),
+                                -0.2 + 0.4 * np.cos(np.pi * x[:, 0] / 0.3)
+                                * np.sin(np.pi * x[:, 1] / 0.3)])
+
+    d.v[:] = field(d.x0)
+    fem.v[:] = field(setup.mesh.nodes)
+    d.v[system.tied] = system.N @ fem.v
+    p0 = system.momentum().copy()
+    system.step(1)
+    e0 = system.total_energy()
+    energy, momentum = [], []
+    for _ in range(40):
+        system.step(100)
+        energy.append(system.total_energy())
+        momentum.append(system.momentum().copy())
+    energy = np.array(energy)
+    assert np.abs(energy / e0 - 1).max() < 0.01
+    assert np.abs(np.array(momentum) - p0).max() < 1e-10 * np.abs(p0).max()
+
+
+# --------------------------------------------------------------------------- 5. waves
+
+C_FEM = np.sqrt(E / RHO)  # nu = 0: E' = E
+# the square lattice's long-wave speed: a chain of masses m = rho pi r^2 t and springs
+# kn = E t at spacing 2 r, c = 2 r sqrt(kn / m) = sqrt(4 E / (pi rho)); the discs' mass
+# is that of the disc, not of its square cell, so the lattice is lighter than the
+# continuum (pi / 4) and faster by 2 / sqrt(pi)
+C_DEM = np.sqrt(4 * E / (np.pi * RHO))
+
+
+def _pulse_run(weighting="linear", constraint="lagrange", width_diam=10):
+    """A column 0.1 m wide: discs in y < 1.5, FEM zone in y > 1.4 (overlap 4 diameters),
+    free everywhere, no damping.  A compressive strain pulse (cos^2, ``width_diam``
+    diameters long, peak strain 1e-5) travelling down, u = f(y + c t), starts in the
+    FEM-only part centred at y = 2.  Returns the initial energy, the energy left in the
+    FEM-only part (y > 1.5) once the pulse has passed the overlap, and the peak-velocity
+    times at two FE node rows and at two disc rows."""
+    r = 0.0125
+    setup = demfem([[0, 1.4], [0.1, 1.4], [0.1, 2.5], [0, 2.5]],
+                   [[0, 0], [0.1, 0], [0.1, 1.5], [0, 1.5]], damping="none",
+                   weighting=weighting, constraint=constraint)
+    system = setup.system
+    d, fem, X = system.sim.discs, system.fem, setup.mesh.nodes
+    w, y0, eps0 = width_diam * 2 * r, 2.0, 1e-5
+
+    def strain(xi):
+        z = (xi - y0) / w
+        return np.where(np.abs(z) < 0.5, -eps0 * np.cos(np.pi * z) ** 2, 0.0)
+
+    def disp(xi):
+        z = np.clip((xi - y0) / w, -0.5, 0.5)
+        return -eps0 * w * ((z + 0.5) / 2 + np.sin(2 * np.pi * z) / (4 * np.pi))
+
+    fem.u[:, 1] = disp(X[:, 1])
+    fem.v[:, 1] = C_FEM * strain(X[:, 1] - C_FEM * system.dt / 2)  # v at t = -dt/2
+    e0 = system.total_energy()
+    nodes_only = X[:, 1] > 1.5 + 1e-9
+    elems_only = np.all(X[setup.mesh.elements][:, :, 1] > 1.5 - 1e-9, axis=1)
+
+    def fem_only_energy():
+        ue = fem.u[setup.mesh.elements[elems_only]].reshape(int(elems_only.sum()), -1)
+        return (0.5 * np.sum(fem.mass[nodes_only, None] * fem.v[nodes_only] ** 2)
+                + 0.5 * np.einsum("ei,eij,ej->", ue, fem.Ke[elems_only], ue))
+
+    n = setup.n_real
+    probes = {"f1": np.flatnonzero(np.abs(X[:, 1] - 1.9) < 1e-9),
+              "f2": np.flatnonzero(np.abs(X[:, 1] - 1.6) < 1e-9),
+              "d1": np.flatnonzero(np.abs(d.x0[:n, 1] - 1.0125) < 1e-9),
+              "d2": np.flatnonzero(np.abs(d.x0[:n, 1] - 0.5125) < 1e-9)}
+    hist = {k: [] for k in probes}
+    t, left = [], []
+    t_passed = (y0 + 0.7 * w - 1.4) / C_FEM  # the pulse's tail is past the overlap
+    t_end = 3.2e-4  # before the reflection off the free base comes back up
+    while system.time < t_end:
+        system.step(1)
+        t.append(system.time)
+        for k, ids in probes.items():
+            v = d.v[ids, 1] if k[0] == "d" else fem.v[ids, 1]
+            hist[k].append(-v.mean())
+        if system.time > t_passed and system.steps % 10 == 0:
+            left.append(fem_only_energy())
+    t = np.array(t)
+
+    def peak(v):
+        v = np.array(v)
+        i = int(np.argmax(v))
+        a, b, c = v[i - 1], v[i], v[i + 1]
+        return t[i] + 0.5 * (a - c) / (a - 2 * b + c) * system.dt
+
+    times = {k: peak(h) for k, h in hist.items()}
+    return e0, np.array(left), times
+
+
+@functools.cache
+def pulse(weighting="linear", constraint="lagrange"):
+    return _pulse_run(weighting, constraint)
+
+
+@pytest.mark.parametrize("constraint", ["lagrange", "penalty"])
+def test_pulse_crosses_into_the_discs_without_reflection(constraint):
+    """The pulse (10 diameters long) leaves the FEM zone: what stays behind in the FEM-only
+    part is the reflected energy.  An abrupt interface between the FEM (impedance
+    sqrt(E rho)) and the lighter lattice (sqrt(E rho pi / 4)) would reflect
+    ((1 - z) / (1 + z))^2 = 0.36% (z = sqrt(pi / 4)); the graded overlap must not add
+    much to that: under 1%."""
+    e0, left, _ = pulse("linear", constraint)
+    assert left.size > 5
+    assert left.max() / e0 < 0.01
+
+
+def test_unweighted_overlap_reflects_the_pulse():
+    """Unweighted, the overlap is twice as stiff and twice as heavy (an impedance twice the
+    FEM's over 4 diameters): it reflects a good part of the pulse, over 10%."""
+    e0, left, _ = pulse("none", "lagrange")
+    assert left.max() / e0 > 0.1
+
+
+def test_pulse_travels_at_the_wave_speed_of_each_part():
+    """Peak-velocity times at two FE node rows (y = 1.9, 1.6) and two disc rows (1.0125,
+    0.5125) give the speeds: the FEM's sqrt(E / rho) and the lattice's sqrt(4 E / (pi
+    rho)), within 2% (a pulse of 10 diameters is slowed by the dispersion of both grids,
+    about 1.4%)."""
+    _, _, times = pulse("linear", "lagrange")
+    c_f = 0.3 / (times["f2"] - times["f1"])
+    c_d = 0.5 / (times["d2"] - times["d1"])
+    assert c_f == pytest.approx(C_FEM, rel=0.02)
+    assert c_d == pytest.approx(C_DEM, rel=0.02)
+
+
+# --------------------------------------------------------------------------- 6. round trip
+
+
+def _round_trip_column(top_condition, constraint):
+    conditions = [{"on": "base", "displacement": [0.0, 0.0]}]
+    if top_condition:
+        conditions.append(top_condition)
+    return demfem([[0, 0.35], [0.5, 0.35], [0.5, 0.5], [0, 0.5]],
+                  [[0, 0], [0.5, 0], [0.5, 0.45], [0, 0.45]],
+                  fem_names=["fem_end", "fright", "top", "fleft"],
+                  dem_names=["base", "dright", "dem_end", "dleft"],
+                  conditions=conditions, constraint=constraint, tol=1e-9)
+
+
+@pytest.mark.parametrize("constraint", ["lagrange", "penalty"])
+def test_reactions_of_a_displacement_give_it_back_as_loads(constraint):
+    """Push the top FE nodes down by delta (u_y only), relax, read the reactions (minus the
+    nodes' residual K u - f on the prescribed components); on a fresh build apply them as
+    nodal loads: the top comes back to delta, within 1e-4 (both ties: the round trip
+    holds whatever the tie's own compliance).  With multipliers the total reaction is the
+    homogeneous column's E W delta / H (the compliance test, from the other side)."""
+    delta = -5.0e-6
+    first = _round_trip_column({"on": "top", "displacement": [None, delta]}, constraint)
+    run_demfem(first)
+    fem = first.system.fem
+    top = first.fem_edges["top"]
+    reaction = fem.internal_forces() - fem.f_ext - fem.f_add
+    if constraint == "lagrange":
+        assert reaction[top, 1].sum() == pytest.approx(E * 0.5 * delta / 0.5, rel=5e-4)
+    second = _round_trip_column(None, constraint)
+    second.system.fem.f_ext[top] = reaction[top]
+    run_demfem(second)
+    u = second.system.fem.u[top]
+    assert np.abs(u[:, 1] - delta).max() < 1e-4 * abs(delta)
+    assert np.abs(u[:, 0]).max() < 1e-4 * abs(delta)
+
+
+# --------------------------------------------------------------------------- protocol
+
+
+def test_equilibrium_does_not_depend_on_the_protocol():
+    """Linear elasticity has one equilibrium whatever the path: shearing the column (the
+    discs' base moved sideways by 1e-6 m, the FE top held) must end in the same state
+    whether the displacement is applied at once and relaxed (``quasi_static.tolerance``)
+    or ramped over 2000 steps and then relaxed."""
+    conditions = [{"on": "base", "displacement": [1.0e-6, 0.0]},
+                  {"on": "top", "displacement": [0.0, 0.0]}]
+
+    def build():
+        return demfem([[0, 0.35], [0.5, 0.35], [0.5, 0.5], [0, 0.5]],
+                      [[0, 0], [0.5, 0], [0.5, 0.45], [0, 0.45]],
+                      fem_names=["fem_end", "fright", "top", "fleft"],
+                      dem_names=["base", "dright", "dem_end", "dleft"],
+                      conditions=conditions, tol=1e-8)
+
+    at_once, ramped = build(), build()
+    at_once.system.prescribe(at_once.prescribed, 0.0)  # what quasi_static.tolerance does
+    n_ramp = 2000
+    ramp_and_hold(ramped.system, n_ramp * ramped.system.dt, n_ramp * ramped.system.dt,
+                  prescribed=ramped.prescribed)
+    for s in (at_once, ramped):  # the same relaxation for both, 30000 steps in all
+        s.system.step(30_000 - s.system.steps)
+    assert ramped.system.unbalanced_ratio() < 1e-6
+    mid = 0.2125  # a row of discs half-way up: u_x about 0.6e-6 m in simple shear
+    u1 = [s.sim.discs.u[:s.n_real][np.abs(s.sim.discs.x0[:s.n_real, 1] - mid) < 1e-9, 0].mean()
+          for s in (at_once, ramped)]
+    assert u1[1] > 3e-7  # the ramped column shears
+    assert u1[0] == pytest.approx(u1[1], rel=1e-3)
