@@ -127,6 +127,7 @@ def dem_summary(setup: DemSetup, hist: History) -> dict:
         "final": {k: last[k] for k in ("kinetic_energy", "strain_energy", "external_work",
                                        "unbalanced_ratio")},
         "in_equilibrium": bool(last["unbalanced_ratio"] < 1e-3),
+        "notes": list(setup.notes),
     }
 
 

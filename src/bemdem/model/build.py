@@ -158,7 +158,12 @@ def require_supported(regions: dict[str, BemRegion]) -> None:
 def check_model(model: Model) -> list[str]:
     """Validate what the schema cannot: geometry, probes, supports.  Returns notes."""
     regions = build_regions(model)
-    dems = build_dems(model)
+    divisions = None
+    if model.interfaces:
+        from bemdem.coupled_run import interface_divisions
+
+        divisions = interface_divisions(model, regions)
+    dems = build_dems(model, divisions)
     notes = []
     for name, reg in regions.items():
         m = reg.mesh
@@ -176,6 +181,17 @@ def check_model(model: Model) -> list[str]:
             f"dt = {setup.sim.dt:.3g} s (critical {setup.sim.dt_crit:.3g} s), "
             f"kn = {setup.sim.law.kn:.4g} N/m, kt = {setup.sim.law.kt:.4g} N/m"
         )
-    require_supported(regions)
+    coupled = set()
+    if model.interfaces:
+        from bemdem.coupled_run import build_partners
+        from bemdem.coupling import solving_sequence_of
+
+        partners, ifaces = build_partners(model, regions, dems)
+        seq = solving_sequence_of(partners, ifaces)
+        coupled = set(partners)
+        notes.append(f"solving sequence {seq.order} (solved {seq.solve_order}); conditions: "
+                     + "; ".join(f"{k}: " + ", ".join(f"{n} {v}" for n, v in c.items())
+                                 for k, c in seq.to_dict()["conditions"].items()))
+    require_supported({n: r for n, r in regions.items() if n not in coupled})
     locate_probes(model, regions, dems)
     return notes

@@ -58,6 +58,7 @@ class DemSetup:
     edges: dict[str, np.ndarray] = field(default_factory=dict)
     coordination: float = 0.0
     area_per_particle: float = 0.0
+    notes: list[str] = field(default_factory=list)
 
 
 def region_edges(r: DemRegionSpec, label: str) -> tuple[Region2D, list[tuple]]:
@@ -155,12 +156,30 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
                   bs: BondSpec, label: str):
     """Packing, calibration (``kn: auto``), bonds, contact law and the lattice cell area.
 
-    Returns ``(packing, calibration | None, bonds, law, cell_area)``.
+    Returns ``(packing, calibration | None, bonds, law, cell_area, notes)``.
+
+    A square lattice in an axis-aligned rectangle takes the radius nearest the one asked
+    for at which whole columns fill the width (``2 r n = W``, with a note): otherwise a
+    strip of the width holds no disc and the block is that much too compliant (a 0.5 m
+    block of discs of radius 0.02 m holds 12 columns, 0.48 m: 4% too compliant).
     """
     mat = model.materials[material]
+    notes: list[str] = []
     try:
         if pk_spec.kind == "square":
-            pk = square_lattice(region, float(pk_spec.radius))
+            radius = float(pk_spec.radius)
+            x0, y0, x1, y1 = region.bounds()
+            rect = (region.circle is None and not region.holes and len(region.outer) == 4
+                    and np.allclose(np.sort(region.outer[:, 0]), [x0, x0, x1, x1])
+                    and np.allclose(np.sort(region.outer[:, 1]), [y0, y0, y1, y1]))
+            if rect:
+                n = max(1, int(round((x1 - x0) / (2 * radius))))
+                fit = (x1 - x0) / (2 * n)
+                if abs(fit - radius) > 1e-9 * radius:
+                    notes.append(f"{label}.packing.radius: {radius:g} m adjusted to {fit:.6g} m "
+                                 f"so that {n} columns fill the {x1 - x0:g} m width")
+                    radius = fit
+            pk = square_lattice(region, radius)
         elif pk_spec.kind == "hexagonal":
             pk = hexagonal_lattice(region, float(pk_spec.radius))
         else:
@@ -194,10 +213,10 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
     if pk_spec.kind == "hexagonal":
         cell = 2 * np.sqrt(3) * float(pk_spec.radius) ** 2
     elif pk_spec.kind == "square":
-        cell = 4 * float(pk_spec.radius) ** 2
+        cell = 4 * float(pk.radii[0]) ** 2
     else:
         cell = region.area() / len(pk)
-    return pk, cal, bonds, law, cell
+    return pk, cal, bonds, law, cell, notes
 
 
 def build_dem(model: Model, name: str) -> DemSetup:
@@ -209,8 +228,8 @@ def build_dem(model: Model, name: str) -> DemSetup:
         raise ModelError(f"materials.{spec.material}.density: a DEM subdomain needs a density")
     region, edges = region_edges(spec.region, f"{label}.region")
     pk_spec = spec.packing
-    pk, cal, bonds, law, cell = pack_and_bond(model, spec.material, region, pk_spec,
-                                              spec.bonds, label)
+    pk, cal, bonds, law, cell, notes = pack_and_bond(model, spec.material, region, pk_spec,
+                                                     spec.bonds, label)
     t = float(model.thickness)
     r = pk.radii
     rmax = float(r.max())
@@ -251,7 +270,8 @@ def build_dem(model: Model, name: str) -> DemSetup:
     sim = Simulation(discs, bonds, law, damping, dt=dt, safety=float(spec.time_step.safety),
                      skin=0.1 * float(np.mean(r)))
     coord = mean_coordination(n, np.column_stack([bonds.i, bonds.j]))
-    return DemSetup(name, spec, region, pk, sim, cal, (mask, target), edge_ids, coord, cell)
+    return DemSetup(name, spec, region, pk, sim, cal, (mask, target), edge_ids, coord, cell,
+                    notes)
 
 
 def dem_contains(setup: DemSetup, points: np.ndarray) -> np.ndarray:

@@ -258,13 +258,11 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     t = float(model.thickness)
     dem_region, dem_edge_geo = region_edges(spec.dem.region, f"{label}.dem.region")
     mesh, fem_region, fem_edge_geo = _fem_zone(spec, label, divisions)
-    pk, cal, bonds, law, cell = pack_and_bond(model, spec.material, dem_region,
-                                              spec.dem.packing, spec.dem.bonds, f"{label}.dem")
+    pk, cal, bonds, law, cell, pk_notes = pack_and_bond(
+        model, spec.material, dem_region, spec.dem.packing, spec.dem.bonds, f"{label}.dem")
     try:
         bridging = Bridging(dem_region, fem_region, spec.overlap.weighting,
-                            spacing=0.25 * float(min(spec.dem.packing.radius
-                                                     or spec.dem.packing.r_min,
-                                                     spec.fem.size or np.inf)),
+                            spacing=0.25 * float(min(pk.radii.min(), spec.fem.size or np.inf)),
                             particles=(pk.positions, pk.radii))
     except ModelError as exc:
         raise ModelError(f"{label}.overlap: {exc}") from None
@@ -349,6 +347,7 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
             untied=np.arange(n_all) >= n_real)
     except ModelError as exc:
         raise ModelError(f"{label}: {exc}") from None
+    system.notes += pk_notes
     h = float(np.sqrt(np.median(np.abs(mesh.areas()))))
     if h < 2.0 * float(np.mean(r)) * (1 - 1e-9):
         system.notes.append(
