@@ -25,11 +25,57 @@ from bemdem.demfem.region import DemFemRegion
 from bemdem.errors import ModelError, SolverError
 from bemdem.model.schema import Model
 
-__all__ = ["interface_divisions", "build_partners", "run_coupling", "run_condensed"]
+__all__ = ["lattice_divisions", "interface_divisions", "build_partners", "run_coupling",
+           "run_condensed"]
 
 
 def _key(k: int, iface) -> str:
     return f"{iface.between[0]}-{iface.between[1]}:{iface.on}"
+
+
+def lattice_divisions(model: Model) -> tuple[dict, list[str]]:
+    """Element counts for BEM interface edges over a square lattice: so that the element
+    edges fall between columns of discs (an element holds whole columns), the count is
+    the number of columns over the nearest whole number of columns per element ``size``.
+
+    Applies to a horizontal interface edge spanning the x-range of a rectangular DEM region
+    packed as a square lattice (the radius fitted to whole columns, see
+    :func:`bemdem.model.build_dem.pack_and_bond`).  Returns ``({bem: {edge: n}}, notes)``.
+    """
+    out: dict = {}
+    notes: list[str] = []
+    for iface in model.interfaces:
+        a, b = iface.between
+        for bem, dfm in ((a, b), (b, a)):
+            sb, sd = model.subdomains[bem], model.subdomains[dfm]
+            if sb.type != "bem" or sd.type != "dem_fem" or sd.dem.packing.kind != "square":
+                continue
+            poly = sd.dem.region.polygon
+            if poly is None or len(poly) != 4 or sd.dem.region.holes:
+                continue
+            p = np.asarray(poly, float)
+            x0, x1 = p[:, 0].min(), p[:, 0].max()
+            for curve in sb.boundary:
+                if getattr(curve, "polygon", None) is None:
+                    continue
+                v = np.asarray(curve.polygon, float)
+                names = curve.edge_names()
+                for k in range(len(v)):
+                    e0, e1 = v[k], v[(k + 1) % len(v)]
+                    if names[k] != iface.on or abs(e0[1] - e1[1]) > 1e-9 * (x1 - x0):
+                        continue
+                    if not np.allclose(sorted([e0[0], e1[0]]), [x0, x1], atol=1e-9 * (x1 - x0)):
+                        continue
+                    r = float(sd.dem.packing.radius)
+                    n_c = max(1, int(round((x1 - x0) / (2 * r))))
+                    size = float(curve.size or sd.fem.size or (x1 - x0) / n_c)
+                    m = max(1, int(round(size / ((x1 - x0) / n_c))))
+                    while n_c % m:
+                        m -= 1
+                    out.setdefault(bem, {})[iface.on] = n_c // m
+                    notes.append(f"subdomains.{bem}: {n_c // m} elements on edge "
+                                 f"{iface.on!r}, {m} column(s) of discs each")
+    return out, notes
 
 
 def interface_divisions(model: Model, regions: dict) -> dict:

@@ -57,16 +57,16 @@ def fem_field(setup: DemFemSetup, points: np.ndarray):
 
 
 def demfem_probes(setup: DemFemSetup, points: np.ndarray, radius: float | None):
-    """Probes: where the FEM carries most (``alpha < 1/2``: the FEM-only part and the
-    FEM half of the overlap) the FE field; elsewhere the mean displacement of the discs
-    near the point and the Love-Weber stress over a circle (default three mean diameters),
-    bond forces divided by their bridging weight so that the measure is the DEM's full
-    stress.  Near the FEM zone's end in the overlap its nodes weigh little and are held
-    only through the tie, so the discs are the better measure there."""
+    """Probes: in the FEM-only part the FE field; in the DEM region (the overlap included)
+    the mean displacement of the discs near the point and the Love-Weber stress over a
+    circle (default three mean diameters), bond forces divided by their bridging weight so
+    that the measure is the DEM's full stress.  In the overlap the FE nodes near the
+    zone's end weigh little and are held only through the tie; the discs, tied to the same
+    field, measure it without their local scatter."""
     pts = np.atleast_2d(np.asarray(points, float))
     sim = setup.system.sim
     rad = radius if radius is not None else 6.0 * float(np.mean(sim.discs.radius[:setup.n_real]))
-    use_fem = setup.bridging.in_fem(pts) & (setup.bridging.alpha(pts) < 0.5)
+    use_fem = setup.bridging.in_fem(pts) & ~setup.bridging.in_dem(pts)
     u, s = fem_field(setup, pts)
     dem = np.flatnonzero(~use_fem)
     if dem.size:

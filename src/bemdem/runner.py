@@ -132,12 +132,16 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
 
     coupled = bool(model.interfaces)
     with prog.stage("build", "building meshes and packings"):
-        regions = build_regions(model)
         divisions = None
         if coupled:
-            from bemdem.coupled_run import interface_divisions
+            from bemdem.coupled_run import interface_divisions, lattice_divisions
 
+            bem_div, div_notes = lattice_divisions(model)
+            summary["notes"] += div_notes
+            regions = build_regions(model, bem_div)
             divisions = interface_divisions(model, regions)
+        else:
+            regions = build_regions(model)
         dems = build_dems(model, divisions)
         if dems and any(abs(v) > 0 for v in model.insitu_stress.model_dump().values()):
             raise ModelError(

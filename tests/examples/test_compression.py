@@ -3,6 +3,7 @@ half, in a reduced size (the full size belongs to the benchmarks)."""
 
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -148,3 +149,70 @@ def test_interface_with_a_quadratic_bem_edge_is_refused(tmp_path):
     r = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "o"), "--quiet"])
     assert r.exit_code == 2
     assert "must have linear elements" in r.stderr and "subdomains.middle" in r.stderr
+
+
+PLATE = """
+name: plate-{tag}
+materials:
+  rock: {{E: {E}, nu: 0.0, density: 2700.0}}
+subdomains:
+  upper:
+    type: bem
+    material: rock
+    boundary:
+      - polygon: [[0, {h}], [{a}, {h}], [{a}, {top}], [0, {top}]]
+        names: [interface, right, top, left]
+        element: linear
+        size: {size}
+    conditions: [{{on: top, pressure: {p}}}]
+  lower:
+    type: dem_fem
+    material: rock
+    fem:
+      boundary:
+        polygon: [[0, {fem_end}], [{a}, {fem_end}], [{a}, {h}], [0, {h}]]
+        names: [fem_end, right, interface, left]
+      size: {size}
+    dem:
+      region:
+        polygon: [[0, 0], [{a}, 0], [{a}, {dem_end}], [0, {dem_end}]]
+        names: [base, right, dem_end, left]
+      packing: {{kind: square, radius: {r}}}
+    quasi_static: {{ramp: {ramp}, total: {total}}}
+    conditions: [{{on: base, displacement: [0.0, 0.0]}}]
+interfaces: [{{between: [upper, lower], on: interface}}]
+reference: {{kind: uniaxial, base: 0.0, pressure: {p}, material: rock}}
+output:
+  probes: [{{name: axis, points: {points}}}]
+  vtk: false
+  figures: false
+"""
+
+
+@pytest.mark.parametrize("a, h, E, p, r", [
+    (2.0, 1.3, 3.0e10, 2.0e6, 0.06),     # bigger plate, interface off the middle
+    (0.4, 0.5, 7.0e10, 1.0e7, 0.0113),   # discs that do not divide the width or heights
+])
+def test_compression_holds_for_other_plates_loads_and_discs(tmp_path, a, h, E, p, r):
+    """The coupled answer is the uniaxial one whatever the plate's size, the interface's
+    height, the modulus, the load and the disc size: the square lattice takes the radius
+    at which whole columns fill the width, the FEM zone's element rows are laid on the
+    disc rows across the overlap."""
+    top = 2 * a
+    size = 2.0 * r * 1.05
+    fem_end, dem_end = h - 8 * r, h - 2.5 * r
+    pts = [[a / 2, y] for y in np.linspace(0.1 * top, top, 10)]
+    c = 2 * r / np.sqrt(4 * E / (np.pi * 2700.0))  # time for a wave to cross one disc
+    n_cross = 2 * top / (2 * r)
+    total = 60 * n_cross * c
+    text = PLATE.format(tag="x", a=a, h=h, top=top, E=E, p=p, r=r, size=size, fem_end=fem_end,
+                        dem_end=dem_end, ramp=total / 2, total=total,
+                        points=json.dumps(pts))
+    path = tmp_path / "plate.yaml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["run", str(path), "--out", str(out), "--quiet"])
+    assert res.exit_code == 0, res.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["converged"] is True
+    assert s["validation"]["mean_relative_error"] < 2e-4, s["validation"]

@@ -159,7 +159,7 @@ def test_unstable_penalty_is_lowered_with_a_note(tmp_path):
     # a stable penalty is kept as given, without a note
     kept = build(demfem_yaml(overlap="{weighting: linear, constraint: penalty, "
                                      "penalty: 0.5}")).system
-    assert kept.penalty == 0.5 and kept.notes == []
+    assert kept.penalty == 0.5 and not [n for n in kept.notes if "penalty" in n]
     # and the run records the note in summary.json
     result, out = run(tmp_path, text)
     assert result.exit_code == 0, result.output

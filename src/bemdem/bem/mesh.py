@@ -39,6 +39,7 @@ class CurveSpec:
     element : "linear" or "quadratic"
     size : target element length, or None for an automatic size
     label : how the curve is named in messages, e.g. ``subdomains.rock.boundary.0``
+    divisions : (edge name, number of elements) pairs overriding ``size`` on those edges
     """
 
     kind: str
@@ -49,6 +50,7 @@ class CurveSpec:
     center: tuple[float, float] = (0.0, 0.0)
     radius: float = 0.0
     label: str = "curve"
+    divisions: tuple[tuple[str, int], ...] = ()
 
     def length(self) -> float:
         if self.kind == "circle":
@@ -348,7 +350,8 @@ def build_mesh(specs: list[CurveSpec], infinite: bool) -> BoundaryMesh:
             pts, e_name, e_first, e_last = [], [], [], []
             for k in range(len(v)):
                 a, b = v[k], v[(k + 1) % len(v)]
-                n_el = max(1, int(np.ceil(np.linalg.norm(b - a) / size - 1e-9)))
+                n_el = dict(spec.divisions).get(spec.names[k]) or max(
+                    1, int(np.ceil(np.linalg.norm(b - a) / size - 1e-9)))
                 pts.append(_nodes_on_segment(a, b, n_el, quadratic))
                 if spec.names[k] not in names:
                     names.append(spec.names[k])

@@ -21,7 +21,7 @@ __all__ = [
 ]
 
 
-def _curve_spec(curve, label: str) -> CurveSpec:
+def _curve_spec(curve, label: str, divisions: dict | None = None) -> CurveSpec:
     if isinstance(curve, CircleCurve):
         return CurveSpec(
             "circle", (curve.name,), curve.element, curve.size,
@@ -30,6 +30,7 @@ def _curve_spec(curve, label: str) -> CurveSpec:
     return CurveSpec(
         "polygon", tuple(curve.edge_names()), curve.element, curve.size,
         vertices=np.asarray(curve.polygon, float), label=label,
+        divisions=tuple(sorted((divisions or {}).items())),
     )
 
 
@@ -46,8 +47,9 @@ def _edge_conditions(sub: BemSubdomain) -> dict[str, EdgeCondition]:
     return {k: EdgeCondition(**v) for k, v in merged.items()}
 
 
-def build_bem_region(model: Model, name: str) -> BemRegion:
-    """The :class:`~bemdem.bem.region.BemRegion` of subdomain ``name``.
+def build_bem_region(model: Model, name: str, divisions: dict | None = None) -> BemRegion:
+    """The :class:`~bemdem.bem.region.BemRegion` of subdomain ``name`` (``divisions``:
+    edge name -> number of elements, overriding the element size there).
 
     Raises
     ------
@@ -56,7 +58,8 @@ def build_bem_region(model: Model, name: str) -> BemRegion:
     """
     sub = model.subdomains[name]
     specs = [
-        _curve_spec(c, f"subdomains.{name}.boundary.{k}") for k, c in enumerate(sub.boundary)
+        _curve_spec(c, f"subdomains.{name}.boundary.{k}", divisions)
+        for k, c in enumerate(sub.boundary)
     ]
     try:
         mesh = build_mesh(specs, sub.region == "infinite")
@@ -75,9 +78,10 @@ def build_bem_region(model: Model, name: str) -> BemRegion:
     )
 
 
-def build_regions(model: Model) -> dict[str, BemRegion]:
-    """Every BEM subdomain's solver object, by name."""
-    return {name: build_bem_region(model, name)
+def build_regions(model: Model, divisions: dict | None = None) -> dict[str, BemRegion]:
+    """Every BEM subdomain's solver object, by name (``divisions``: subdomain -> edge name
+    -> number of elements)."""
+    return {name: build_bem_region(model, name, (divisions or {}).get(name))
             for name, sub in model.subdomains.items() if sub.type == "bem"}
 
 
@@ -157,12 +161,15 @@ def require_supported(regions: dict[str, BemRegion]) -> None:
 
 def check_model(model: Model) -> list[str]:
     """Validate what the schema cannot: geometry, probes, supports.  Returns notes."""
-    regions = build_regions(model)
     divisions = None
     if model.interfaces:
-        from bemdem.coupled_run import interface_divisions
+        from bemdem.coupled_run import interface_divisions, lattice_divisions
 
+        bem_div, div_notes = lattice_divisions(model)
+        regions = build_regions(model, bem_div)
         divisions = interface_divisions(model, regions)
+    else:
+        regions = build_regions(model)
     dems = build_dems(model, divisions)
     notes = []
     for name, reg in regions.items():

@@ -154,6 +154,100 @@ def _fem_zone(spec: DemFemSubdomain, label: str, divisions: dict | None):
     return mesh, region, edges
 
 
+def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Region2D,
+                  divisions: dict | None):
+    """A rectangular FEM zone over a lattice, meshed with its element rows on the rows of
+    discs across the overlap.
+
+    The weighted DEM and the weighted FEM pass the same forces through the tie under a
+    uniform strain when each element row holds whole rows of discs (measured: 1e-11 of
+    the displacement aligned, 0.1 to 0.3% with the rows cutting the elements).  So when
+    the FEM zone is an axis-aligned rectangle whose end inside the discs is parallel to
+    the lattice rows, that end moves to the nearest boundary between two rows (it is no
+    physical boundary), the rows of elements across the overlap are whole multiples of
+    the row spacing (the one nearest ``size``), and the rest of the zone, up to its
+    outer edge, is cut into rows of about ``size``.  Returns ``(fem spec, mesh, note)``, or
+    None when this does not apply (then the zone is meshed as given).
+    """
+    f = spec.fem
+    if (f.boundary is None or f.boundary.polygon is None or f.boundary.holes
+            or len(f.boundary.polygon) != 4 or pk.kind not in ("square", "hexagonal")):
+        return None
+    poly = np.asarray(f.boundary.polygon, float)
+    x0, y0 = poly.min(axis=0)
+    x1, y1 = poly.max(axis=0)
+    if not (np.allclose(np.sort(poly[:, 0]), [x0, x0, x1, x1])
+            and np.allclose(np.sort(poly[:, 1]), [y0, y0, y1, y1])):
+        return None
+    tol = 1e-9 * max(x1 - x0, y1 - y0)
+    names = f.boundary.edge_names()
+    mids = 0.5 * (poly + np.roll(poly, -1, axis=0))
+    inside = dem_region.contains(mids, margin=tol)
+    ends = np.flatnonzero(inside)
+    if len(ends) != 1:
+        return None
+    k = int(ends[0])
+    a, b = poly[k], poly[(k + 1) % 4]
+    if abs(a[1] - b[1]) > tol:
+        return None  # the lattice rows run along x
+    y_end = a[1]
+    up = y_end == y0  # the zone lies above its end
+    rows = np.unique(np.round(pk.positions[:, 1], 12))
+    if len(rows) < 2:
+        return None
+    sp = float(np.median(np.diff(rows)))
+    bounds = np.concatenate([[rows[0] - sp / 2], 0.5 * (rows[1:] + rows[:-1]),
+                             [rows[-1] + sp / 2]])
+    y_far = y1 if up else y0
+    # the end may move by up to half a row spacing either way, the zone staying non-empty
+    ok = (np.abs(bounds - y_end) <= 0.5 * sp + tol) & (np.abs(bounds - y_far) > tol)
+    ok &= (bounds < y_far) if up else (bounds > y_far)
+    if not np.any(ok):
+        return None
+    cand = bounds[ok]
+    y_new = float(cand[np.argmin(np.abs(cand - y_end))])
+    front = rows[-1] + sp / 2 if up else rows[0] - sp / 2
+    if (y_new >= front - tol) if up else (y_new <= front + tol):
+        return None  # no row of discs would lie in the overlap: leave it as given
+    m = max(1, int(round(float(f.size) / sp)))
+    step = m * sp * (1 if up else -1)
+    levels = [y_new]
+    while True:
+        nxt = levels[-1] + step
+        beyond_front = (nxt > front + tol) if up else (nxt < front - tol)
+        beyond_far = (nxt >= y_far - tol) if up else (nxt <= y_far + tol)
+        if beyond_front or beyond_far:
+            break
+        levels.append(nxt)
+    rest = abs(y_far - levels[-1])
+    n_rest = max(1, int(np.ceil(rest / float(f.size) - 1e-9)))
+    levels += list(levels[-1] + (y_far - levels[-1]) * np.arange(1, n_rest + 1) / n_rest)
+    ys = np.sort(np.array(levels))
+    horiz = [j for j in range(4) if abs(poly[j][1] - poly[(j + 1) % 4][1]) <= tol]
+    div = divisions or {}
+    counts = {int(div[names[j]]) for j in horiz if names[j] in div}
+    if len(counts) > 1:
+        return None
+    nx = counts.pop() if counts else max(1, int(np.ceil((x1 - x0) / float(f.size) - 1e-9)))
+    xs = np.linspace(x0, x1, nx + 1)
+    X, Y = np.meshgrid(xs, ys)
+    nodes = np.column_stack([X.ravel(), Y.ravel()])
+    ids = np.arange(len(nodes)).reshape(len(ys), len(xs))
+    q = np.column_stack([ids[:-1, :-1].ravel(), ids[:-1, 1:].ravel(), ids[1:, 1:].ravel(),
+                         ids[1:, :-1].ravel()])
+    if f.element == "tri3":
+        q = np.vstack([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
+    mesh = FemMesh(nodes, q, f.element)
+    new_poly = poly.copy()
+    new_poly[np.isclose(poly[:, 1], y_end, atol=tol), 1] = y_new
+    spec_fem = f.boundary.model_copy(update={"polygon": [tuple(p) for p in new_poly]})
+    note = (f"{label}.fem: element rows laid on the rows of discs across the overlap "
+            f"({m} disc row(s) per element row of {m * sp:.4g} m)"
+            + (f"; the FEM zone's end moved from y = {y_end:.6g} to {y_new:.6g} m, between "
+               "two rows of discs" if abs(y_new - y_end) > tol else ""))
+    return spec_fem, mesh, note
+
+
 def _edge_nodes(mesh: FemMesh, edge) -> np.ndarray:
     if edge[0] == "segment":
         return nodes_on_segment(mesh, edge[1], edge[2])
@@ -257,9 +351,15 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
                          "density")
     t = float(model.thickness)
     dem_region, dem_edge_geo = region_edges(spec.dem.region, f"{label}.dem.region")
-    mesh, fem_region, fem_edge_geo = _fem_zone(spec, label, divisions)
     pk, cal, bonds, law, cell, pk_notes = pack_and_bond(
         model, spec.material, dem_region, spec.dem.packing, spec.dem.bonds, f"{label}.dem")
+    aligned = _aligned_zone(spec, label, pk, dem_region, divisions)
+    if aligned is not None:
+        spec_fem, mesh, note = aligned
+        fem_region, fem_edge_geo = region_edges(spec_fem, f"{label}.fem.boundary")
+        pk_notes.append(note)
+    else:
+        mesh, fem_region, fem_edge_geo = _fem_zone(spec, label, divisions)
     try:
         bridging = Bridging(dem_region, fem_region, spec.overlap.weighting,
                             spacing=0.25 * float(min(pk.radii.min(), spec.fem.size or np.inf)),
