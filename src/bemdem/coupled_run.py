@@ -35,8 +35,8 @@ def _key(k: int, iface) -> str:
 
 def lattice_divisions(model: Model) -> tuple[dict, list[str]]:
     """Element counts for BEM interface edges over a square lattice: so that the element
-    edges fall between columns of discs (an element holds whole columns), the count is
-    the number of columns over the nearest whole number of columns per element ``size``.
+    edges fall between columns of discs, the count is the number of columns (one column per
+    element, whatever ``size`` asks).
 
     Applies to a horizontal interface edge spanning the x-range of a rectangular DEM region
     packed as a square lattice (the radius fitted to whole columns, see
@@ -68,13 +68,11 @@ def lattice_divisions(model: Model) -> tuple[dict, list[str]]:
                         continue
                     r = float(sd.dem.packing.radius)
                     n_c = max(1, int(round((x1 - x0) / (2 * r))))
-                    size = float(curve.size or sd.fem.size or (x1 - x0) / n_c)
-                    m = max(1, int(round(size / ((x1 - x0) / n_c))))
-                    while n_c % m:
-                        m -= 1
-                    out.setdefault(bem, {})[iface.on] = n_c // m
-                    notes.append(f"subdomains.{bem}: {n_c // m} elements on edge "
-                                 f"{iface.on!r}, {m} column(s) of discs each")
+                    # one column per element: the disc then sits where the element's 2 x 2
+                    # Gauss rule is symmetric (two columns per element read 1e-4 off)
+                    out.setdefault(bem, {})[iface.on] = n_c
+                    notes.append(f"subdomains.{bem}: {n_c} elements on edge {iface.on!r}, "
+                                 "one per column of discs")
     return out, notes
 
 

@@ -215,4 +215,5 @@ def test_compression_holds_for_other_plates_loads_and_discs(tmp_path, a, h, E, p
     assert res.exit_code == 0, res.output
     s = json.loads((out / "summary.json").read_text())
     assert s["converged"] is True
-    assert s["validation"]["mean_relative_error"] < 2e-4, s["validation"]
+    # the paper: 2e-4; measured 1.7e-5 and 8e-6
+    assert s["validation"]["mean_relative_error"] < 5e-5, s["validation"]

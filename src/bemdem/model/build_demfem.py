@@ -164,9 +164,10 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     the displacement aligned, 0.1 to 0.3% with the rows cutting the elements).  So when
     the FEM zone is an axis-aligned rectangle whose end inside the discs is parallel to
     the lattice rows, that end moves to the nearest boundary between two rows (it is no
-    physical boundary), the rows of elements across the overlap are whole multiples of
-    the row spacing (the one nearest ``size``), and the rest of the zone, up to its
-    outer edge, is cut into rows of about ``size``.  Returns ``(fem spec, mesh, note)``, or
+    physical boundary), each row of elements across the overlap holds one row of discs
+    at its middle (two rows per element read 1e-4 off: the 2 x 2 Gauss rule is then not
+    what the discs sample), and the rest of the zone, up to its outer edge, is cut into
+    rows of about ``size``.  Returns ``(fem spec, mesh, note)``, or
     None when this does not apply (then the zone is meshed as given).
     """
     f = spec.fem
@@ -209,7 +210,7 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     front = rows[-1] + sp / 2 if up else rows[0] - sp / 2
     if (y_new >= front - tol) if up else (y_new <= front + tol):
         return None  # no row of discs would lie in the overlap: leave it as given
-    m = max(1, int(round(float(f.size) / sp)))
+    m = 1  # one disc row per element row: the discs sit at the rows' Gauss-symmetric middle
     step = m * sp * (1 if up else -1)
     levels = [y_new]
     while True:
