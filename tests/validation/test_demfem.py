@@ -210,7 +210,8 @@ def hex_segment(setup, nu: float):
     E_D = hex_lattice_modulus(nu)
     rows = r + np.arange(40) * hrow
     ja = int(np.argmin(np.abs(rows - 0.2))) // 2 * 2
-    y_a, y_f, H = rows[ja], 0.35, 0.5
+    # the FEM zone's end as built (the builder moves it between two rows of discs)
+    y_a, y_f, H = rows[ja], setup.fem_region.bounds()[1], 0.5
     y_m = rows[rows <= 0.45 - r + 1e-12].max() + hrow / 2
     L_o = y_m - y_f
     overlap = quad(lambda y: 1.0 / (E_D * (y_m - y) / L_o + Ep * (y - y_f) / L_o), y_f, y_m)[0]
@@ -218,10 +219,12 @@ def hex_segment(setup, nu: float):
     return row_mean(setup, y_a) - top_displacement(setup), reference
 
 
-@pytest.mark.xfail(strict=True, reason="the hexagonal rows do not line up with the FEM "
-                   "zone's end nor the DEM region's end: the coupled segment reads 0.8% (nu = "
-                   "0) and 1.2% (nu = 0.2) too compliant; see test_hexagonal_overlap_error_"
-                   "falls_with_the_particle_size")
+@pytest.mark.xfail(strict=True, reason="ghost forces of the bridging domain: alternate rows "
+                   "of a hexagonal lattice sit at element centres and on element edges, so no "
+                   "structured mesh puts every disc where the 2 x 2 Gauss rule is symmetric "
+                   "(as the builder does for a square lattice); with the element rows on the "
+                   "disc rows the coupled segment reads 0.7% (nu = 0) and 1.0% (nu = 0.2) too "
+                   "compliant; see test_hexagonal_overlap_error_falls_with_the_particle_size")
 @pytest.mark.parametrize("nu", [0.0, 0.2])
 def test_hexagonal_column_has_the_compliance_of_its_parts(nu):
     """Hexagonal lattice (nu = 0 and 0.2, plane strain): the coupled column's shortening
@@ -243,7 +246,8 @@ def test_hexagonal_overlap_error_falls_with_the_particle_size():
         hrow = SQ3 * r
         rows = r + np.arange(200) * hrow
         ja = int(np.argmin(np.abs(rows - 0.2))) // 2 * 2
-        y_a, y_f, H = rows[ja], 0.35, 0.5
+        # the FEM zone's end as built (the builder moves it between two rows of discs)
+        y_a, y_f, H = rows[ja], setup.fem_region.bounds()[1], 0.5
         y_m = rows[rows <= 0.45 - r + 1e-12].max() + hrow / 2
         n = round(0.5 / (2 * r))
         E_D = E * (n - 1) / n  # the lattice's modulus, as measured above for r = 0.0125

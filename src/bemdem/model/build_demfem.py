@@ -450,7 +450,7 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
         raise ModelError(f"{label}: {exc}") from None
     system.notes += pk_notes
     h = float(np.sqrt(np.median(np.abs(mesh.areas()))))
-    if h < 2.0 * float(np.mean(r)) * (1 - 1e-9):
+    if h < 0.8 * 2.0 * float(np.mean(r)):
         system.notes.append(
             f"FEM elements ({h:.3g} m) are smaller than the disc spacing "
             f"({2 * float(np.mean(r)):.3g} m): FE nodes between tied discs are held only by "
