@@ -8,6 +8,7 @@ import numpy as np
 
 from bemdem.bem.region import BemRegion, CondensedInterface
 from bemdem.coupling.protocol import Condition, State
+from bemdem.errors import SolverError
 
 __all__ = ["BemPartner"]
 
@@ -39,6 +40,7 @@ class BemPartner:
             self._rows[key] = np.array([pos[int(i)] for i in ids])
         self._u = np.zeros((len(self.cond.nodes), 2))
         self._cost = {}
+        self.net_removed = 0.0
 
     def reorder(self, key: str, order: np.ndarray) -> None:
         """List interface ``key``'s nodes in the order ``order`` (indices into them)."""
@@ -63,11 +65,15 @@ class BemPartner:
             F = np.zeros((nc, 2))
             for key, c in conditions.items():
                 F[self._rows[key]] = c.values
+            if self.region.infinite:
+                F = self._balanced(F)
             u = self.cond.displacements(F)
         else:
             u, F = self._mixed(conditions)
         self._u = u
         self._cost = {"seconds": time.perf_counter() - t0}
+        if self.region.infinite:
+            self._cost["net_force_removed"] = self.net_removed
         return {key: State(u[r].copy(), F[r].copy()) for key, r in self._rows.items()}
 
     def _mixed(self, conditions):
@@ -89,6 +95,24 @@ class BemPartner:
         rhs = F.ravel()[~ku] - F0[~ku] - K[np.ix_(~ku, ku)] @ uf[ku]
         uf[~ku] = np.linalg.solve(K[np.ix_(~ku, ~ku)], rhs)
         return uf.reshape(-1, 2), (F0 + K @ uf).reshape(-1, 2)
+
+    def _balanced(self, F: np.ndarray) -> np.ndarray:
+        """Interface forces on an infinite region less their net resultant.
+
+        An infinite plane takes only self-equilibrated interface forces; a discrete partner
+        (discs relaxed to a tolerance, a lattice in an annulus) hands a small resultant,
+        which is spread evenly over the nodes and removed (recorded in ``net_removed``).
+        More than 1% of the forces' magnitude is refused: the partner is not in
+        equilibrium."""
+        net = F.sum(axis=0) + self.cond.F0.sum(axis=0)
+        scale = float(np.abs(F).sum() + np.abs(self.cond.F0).sum())
+        if np.linalg.norm(net) > 1e-2 * scale:
+            raise SolverError(
+                f"the interface forces on infinite region '{self.name}' have a net resultant "
+                f"{net.tolist()} N, {np.linalg.norm(net) / scale:.2g} of their magnitude: "
+                "the neighbour is not in equilibrium")
+        self.net_removed = float(np.linalg.norm(net))
+        return F - net / len(F)
 
     def last_cost(self) -> dict:
         return dict(self._cost)
