@@ -34,7 +34,7 @@ from bemdem.fem.explicit import FemModel
 
 __all__ = ["DemFemSystem"]
 
-_DENSE = 1500  # tied particles up to which the tie matrix is inverted densely
+_DENSE = 200  # tied particles up to which the tie matrix is inverted densely
 SERIAL_BELOW = 20_000  # particles + FE nodes below which the kernels run on one thread
 
 
