@@ -186,7 +186,9 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
             pk = random_packing(region, float(pk_spec.r_min), float(pk_spec.r_max),
                                 seed=pk_spec.seed)
     except ModelError as exc:
-        raise ModelError(f"{label}.packing: {exc}") from None
+        asked = (f" (radius {float(pk_spec.radius):g} m asked, fitted to whole columns)"
+                 if notes else "")
+        raise ModelError(f"{label}.packing: {exc}{asked}") from None
     t = float(model.thickness)
     cal = None
     kn, kt = bs.kn, bs.kt
