@@ -11,8 +11,7 @@ from bemdem.dem.driver import History, ramp_and_hold, run_to_equilibrium
 from bemdem.dem.measure import mean_displacement, mean_stress_circle
 from bemdem.dem.output import plot_damage, write_bonds_vtk, write_particles_vtk
 from bemdem.dem_run import SHORT_RAMP_STEPS, plot_history, write_history
-from bemdem.demfem.overlap import shape_functions
-from bemdem.fem.explicit import _b_matrices
+from bemdem.demfem.overlap import natural_coordinates, shape_functions
 from bemdem.model.build_demfem import DemFemSetup
 
 __all__ = ["run_demfem", "demfem_probes", "demfem_summary", "write_demfem_outputs"]
@@ -44,15 +43,8 @@ def fem_field(setup: DemFemSetup, points: np.ndarray):
         return u, s
     conn = mesh.elements[elem[ok]]
     u[ok] = np.einsum("ma,maj->mj", N[ok], fem.u[conn])
-    for k, e in zip(np.flatnonzero(ok), elem[ok], strict=True):
-        sub = type(mesh)(mesh.nodes, mesh.elements[e:e + 1], mesh.kind)
-        if mesh.kind == "quad4":
-            from bemdem.demfem.overlap import _quad_natural
-            nat = _quad_natural(mesh.nodes[mesh.elements[e]][None], points[k:k + 1])[0]
-        else:
-            nat = (0.0, 0.0)
-        B, _ = _b_matrices(sub, [tuple(nat)])
-        s[k] = fem.D @ B[0, 0] @ fem.u[mesh.elements[e]].ravel()
+    nat = natural_coordinates(mesh, elem[ok], points[ok])
+    s[ok] = fem.stress_at(elem[ok], nat)
     return u, s
 
 
@@ -113,9 +105,7 @@ def write_fem_vtk(path: Path, setup: DemFemSetup) -> Path:
     mesh, fem = setup.mesh, setup.system.fem
     xyz = np.column_stack([mesh.nodes, np.zeros(len(mesh.nodes))])
     cell = "quad" if mesh.kind == "quad4" else "triangle"
-    B, _ = _b_matrices(mesh, [(0.0, 0.0)] if mesh.kind == "quad4" else [(1 / 3, 1 / 3)])
-    ue = fem.u[mesh.elements].reshape(len(mesh.elements), -1)
-    sig = np.einsum("kl,eli,ei->ek", fem.D, B[:, 0], ue)
+    sig = fem.stresses()
     m = meshio.Mesh(xyz, [(cell, mesh.elements)],
                     point_data={"displacement": np.column_stack([fem.u, np.zeros(len(fem.u))]),
                                 "fem_weight": setup.bridging.fem_weight(mesh.nodes)},

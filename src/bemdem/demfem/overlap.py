@@ -35,7 +35,7 @@ from bemdem.dem.packing import Region2D
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import FemMesh
 
-__all__ = ["Bridging", "shape_functions", "tie_operator"]
+__all__ = ["Bridging", "natural_coordinates", "shape_functions", "tie_operator"]
 
 
 def _boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
@@ -185,6 +185,14 @@ def _quad_natural(xe: np.ndarray, p: np.ndarray) -> np.ndarray:
         if np.abs(d).max(initial=0) < 1e-14:
             break
     return xi
+
+
+def natural_coordinates(mesh: FemMesh, elements: np.ndarray, points) -> np.ndarray:
+    """Local coordinates [m, 2] of points in the given quad4 elements (zeros for tri3)."""
+    p = np.atleast_2d(np.asarray(points, float))
+    if mesh.kind != "quad4":
+        return np.zeros((len(p), 2))
+    return _quad_natural(mesh.nodes[mesh.elements[elements]], p)
 
 
 def shape_functions(mesh: FemMesh, points) -> tuple[np.ndarray, np.ndarray]:

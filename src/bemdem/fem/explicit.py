@@ -178,6 +178,18 @@ class FemModel:
         """``sum m |v|^2 / 2`` at the half-step velocities, J."""
         return 0.5 * float(np.sum(self.mass[:, None] * self.v**2))
 
+    def stress_at(self, elements: np.ndarray, local: np.ndarray) -> np.ndarray:
+        """Stresses [m, 3] (xx, yy, xy) in ``elements`` [m] at their local coordinates
+        ``local`` [m, 2] (quad4: (xi, eta) in [-1, 1]^2; tri3: ignored, constant)."""
+        from bemdem.fem.mesh import FemMesh
+
+        out = np.empty((len(elements), 3))
+        for k, (e, nat) in enumerate(zip(elements, np.asarray(local, float), strict=True)):
+            one = FemMesh(self.mesh.nodes, self.mesh.elements[e:e + 1], self.mesh.kind)
+            B, _ = _b_matrices(one, [tuple(nat)])
+            out[k] = self.D @ B[0, 0] @ self.u[self.mesh.elements[e]].ravel()
+        return out
+
     def stresses(self) -> np.ndarray:
         """Element stresses [e, 3] (xx, yy, xy) at the element centres."""
         B, _ = _b_matrices(self.mesh, [(0.0, 0.0)])
