@@ -21,6 +21,7 @@ from bemdem.coupling import (
     couple,
     solving_sequence_of,
 )
+from bemdem.dem.packing import axis_rectangle, fitted_columns
 from bemdem.demfem.region import DemFemRegion
 from bemdem.errors import ModelError, SolverError
 from bemdem.model.schema import Model
@@ -29,7 +30,7 @@ __all__ = ["lattice_divisions", "interface_divisions", "build_partners", "run_co
            "run_condensed"]
 
 
-def _key(k: int, iface) -> str:
+def _key(iface) -> str:
     return f"{iface.between[0]}-{iface.between[1]}:{iface.on}"
 
 
@@ -51,10 +52,10 @@ def lattice_divisions(model: Model) -> tuple[dict, list[str]]:
             if sb.type != "bem" or sd.type != "dem_fem" or sd.dem.packing.kind != "square":
                 continue
             poly = sd.dem.region.polygon
-            if poly is None or len(poly) != 4 or sd.dem.region.holes:
+            rect = None if poly is None or sd.dem.region.holes else axis_rectangle(poly)
+            if rect is None:
                 continue
-            p = np.asarray(poly, float)
-            x0, x1 = p[:, 0].min(), p[:, 0].max()
+            x0, _, x1, _ = rect
             for curve in sb.boundary:
                 if getattr(curve, "polygon", None) is None:
                     continue
@@ -66,8 +67,7 @@ def lattice_divisions(model: Model) -> tuple[dict, list[str]]:
                         continue
                     if not np.allclose(sorted([e0[0], e1[0]]), [x0, x1], atol=1e-9 * (x1 - x0)):
                         continue
-                    r = float(sd.dem.packing.radius)
-                    n_c = max(1, int(round((x1 - x0) / (2 * r))))
+                    n_c, _ = fitted_columns(x1 - x0, float(sd.dem.packing.radius))
                     # one column per element: the disc then sits where the element's 2 x 2
                     # Gauss rule is symmetric (two columns per element read 1e-4 off)
                     out.setdefault(bem, {})[iface.on] = n_c
@@ -121,7 +121,7 @@ def build_partners(model: Model, regions: dict, dems: dict, progress=None):
     fem_edges: dict[str, dict] = {}
     for k, iface in enumerate(model.interfaces):
         a, b = iface.between
-        key = _key(k, iface)
+        key = _key(iface)
         ifaces.append(Interface(key, a, b))
         for s in (a, b):
             t = model.subdomains[s].type

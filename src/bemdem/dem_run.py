@@ -7,15 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from bemdem.dem.driver import History, ramp_and_hold, run_to_equilibrium
+from bemdem.dem.driver import SHORT_RAMP_STEPS, History, ramp_and_hold, run_to_equilibrium
 from bemdem.dem.measure import mean_displacement, mean_stress_circle
 from bemdem.dem.output import plot_damage, write_bonds_vtk, write_particles_vtk
 from bemdem.model.build_dem import DemSetup
 
-__all__ = ["run_dem", "dem_probes", "write_history", "SHORT_RAMP_STEPS"]
-
-#: steps over which ``quasi_static: {tolerance}`` moves prescribed displacements
-SHORT_RAMP_STEPS = 200
+__all__ = ["run_dem", "dem_probes", "write_history"]
 
 
 def run_dem(setup: DemSetup, out_dir: Path, vtk: bool = True) -> tuple[History, list[str]]:

@@ -7,10 +7,10 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from bemdem.dem.driver import History, ramp_and_hold, run_to_equilibrium
+from bemdem.dem.driver import SHORT_RAMP_STEPS, History, ramp_and_hold, run_to_equilibrium
 from bemdem.dem.measure import mean_displacement, mean_stress_circle
 from bemdem.dem.output import plot_damage, write_bonds_vtk, write_particles_vtk
-from bemdem.dem_run import SHORT_RAMP_STEPS, plot_history, write_history
+from bemdem.dem_run import plot_history, write_history
 from bemdem.demfem.overlap import natural_coordinates, shape_functions
 from bemdem.model.build_demfem import DemFemSetup
 

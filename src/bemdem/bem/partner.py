@@ -35,8 +35,7 @@ class BemPartner:
         pos = {int(n): k for k, n in enumerate(self.cond.nodes)}
         self._rows = {}
         for key, edge in self.edges.items():
-            ids = region.mesh.nodes_on_edge(edge) if hasattr(region.mesh, "nodes_on_edge") \
-                else _edge_nodes(region, edge)
+            ids = _edge_nodes(region, edge)
             self._rows[key] = np.array([pos[int(i)] for i in ids])
         self._u = np.zeros((len(self.cond.nodes), 2))
         self._cost = {}

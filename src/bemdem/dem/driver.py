@@ -17,7 +17,11 @@ import numpy as np
 from bemdem.dem.simulation import Simulation
 from bemdem.errors import ModelError, SolverError
 
-__all__ = ["History", "ramp_and_hold", "run_to_equilibrium"]
+__all__ = ["History", "ramp_and_hold", "run_to_equilibrium", "SHORT_RAMP_STEPS"]
+
+#: steps over which an equilibrium run (``quasi_static: {tolerance}``) moves prescribed
+#: displacements first: the bonds' tangential springs are incremental and must see it
+SHORT_RAMP_STEPS = 200
 
 
 @dataclass

@@ -114,6 +114,25 @@ def _points(points) -> tuple[np.ndarray, tuple[int, ...]]:
 # --------------------------------------------------------------------------- region
 
 
+def axis_rectangle(vertices) -> tuple[float, float, float, float] | None:
+    """``(x0, y0, x1, y1)`` when the 4 vertices form an axis-aligned rectangle, else None."""
+    v = np.asarray(vertices, float)
+    if v.shape != (4, 2):
+        return None
+    (x0, y0), (x1, y1) = v.min(axis=0), v.max(axis=0)
+    if (np.allclose(np.sort(v[:, 0]), [x0, x0, x1, x1])
+            and np.allclose(np.sort(v[:, 1]), [y0, y0, y1, y1])):
+        return float(x0), float(y0), float(x1), float(y1)
+    return None
+
+
+def fitted_columns(width: float, radius: float) -> tuple[int, float]:
+    """Whole columns of a square lattice across ``width``: ``(n, r)`` with ``2 r n = width``
+    and ``r`` the radius nearest the one asked for."""
+    n = max(1, int(round(width / (2 * radius))))
+    return n, width / (2 * n)
+
+
 @dataclass(frozen=True, eq=False)
 class Region2D:
     """A polygon with optional polygonal holes, or an annulus.

@@ -3,17 +3,22 @@
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def _gap(k, u_p, tied, ptr, idx, val, u_n):
+    """Gap of tie ``k``: ``u_p[tied[k]] - sum_I N_kI u_n[I]`` (``N`` in CSR ptr, idx, val)."""
+    gx = u_p[tied[k], 0]
+    gy = u_p[tied[k], 1]
+    for q in range(ptr[k], ptr[k + 1]):
+        gx -= val[q] * u_n[idx[q], 0]
+        gy -= val[q] * u_n[idx[q], 1]
+    return gx, gy
+
+
 @njit(cache=True)
 def tie_gaps(u_p, tied, ptr, idx, val, u_n, out):
-    """``out[k] = u_p[tied[k]] - sum_I N_kI u_n[I]`` with ``N`` in CSR (ptr, idx, val)."""
+    """``out[k]`` = the gap of every tie [k, 2]."""
     for k in range(tied.shape[0]):
-        gx = u_p[tied[k], 0]
-        gy = u_p[tied[k], 1]
-        for q in range(ptr[k], ptr[k + 1]):
-            gx -= val[q] * u_n[idx[q], 0]
-            gy -= val[q] * u_n[idx[q], 1]
-        out[k, 0] = gx
-        out[k, 1] = gy
+        out[k, 0], out[k, 1] = _gap(k, u_p, tied, ptr, idx, val, u_n)
 
 
 @njit(cache=True)
@@ -24,11 +29,7 @@ def penalty_forces(u_p, tied, ptr, idx, val, u_n, k_pen, base_p, base_n, out_p, 
     out_n[:, :] = base_n
     for k in range(tied.shape[0]):
         p = tied[k]
-        gx = u_p[p, 0]
-        gy = u_p[p, 1]
-        for q in range(ptr[k], ptr[k + 1]):
-            gx -= val[q] * u_n[idx[q], 0]
-            gy -= val[q] * u_n[idx[q], 1]
+        gx, gy = _gap(k, u_p, tied, ptr, idx, val, u_n)
         fx = k_pen[k] * gx
         fy = k_pen[k] * gy
         out_p[p, 0] -= fx
@@ -65,11 +66,7 @@ def penalty_energy(u_p, tied, ptr, idx, val, u_n, k_pen):
     """``sum_p k_p |g_p|^2 / 2``, J."""
     e = 0.0
     for k in range(tied.shape[0]):
-        gx = u_p[tied[k], 0]
-        gy = u_p[tied[k], 1]
-        for q in range(ptr[k], ptr[k + 1]):
-            gx -= val[q] * u_n[idx[q], 0]
-            gy -= val[q] * u_n[idx[q], 1]
+        gx, gy = _gap(k, u_p, tied, ptr, idx, val, u_n)
         e += 0.5 * k_pen[k] * (gx * gx + gy * gy)
     return e
 

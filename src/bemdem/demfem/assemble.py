@@ -56,6 +56,5 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     fem = FemModel(mesh, material, density, discs.thickness, damping=local,
                    weight=bridging.fem_weight)
     sim = Simulation(discs, bonds, law, damping, skin=0.1 * float(np.mean(discs.radius)))
-    system = DemFemSystem(sim, fem, tie, tied, a_p[tied], constraint, penalty, dt, safety)
-    system.bond_alpha = a_b
-    return system
+    return DemFemSystem(sim, fem, tie, tied, a_p[tied], constraint, penalty, dt, safety,
+                        bond_alpha=a_b)

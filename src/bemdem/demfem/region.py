@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from bemdem.coupling.protocol import Condition, State
-from bemdem.dem.driver import ramp_and_hold, run_to_equilibrium
+from bemdem.dem.driver import SHORT_RAMP_STEPS, ramp_and_hold, run_to_equilibrium
 from bemdem.demfem.system import DemFemSystem
 from bemdem.errors import ModelError
 
@@ -101,7 +101,7 @@ class DemFemRegion:
                                  prescribed=prescribed)
         else:
             # moved over a short ramp: the bonds' incremental shear springs must see it
-            short = 200 * s.dt
+            short = SHORT_RAMP_STEPS * s.dt
             first = ramp_and_hold(s, short, short, prescribed=prescribed)
             hist = run_to_equilibrium(s, float(self.tolerance), max_steps=self.max_steps,
                                       progress=self.progress)

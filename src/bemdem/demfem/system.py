@@ -50,16 +50,19 @@ class DemFemSystem:
     penalty : kappa, the penalty stiffness in bond stiffnesses (lowered, with a note, if it
         would cut the stable time step by more than 30 %)
     dt : time step (default ``safety`` times the critical step of the coupled system)
+    bond_alpha : [b] the weights the bonds were scaled by (default 1)
 
     Attributes
     ----------
     dt, dt_crit, time, steps; notes : list of adjustments made
+    bond_alpha [b] : the bonds' bridging weights (their forces are that share of the DEM's)
     base_p [n, 2], base_n [nodes, 2] : loads held at full value (not ramped)
     """
 
     def __init__(self, sim: Simulation, fem: FemModel, tie: sp.csr_matrix, tied: np.ndarray,
                  alpha_tied: np.ndarray, constraint: str = "penalty", penalty: float = 1.0,
-                 dt: float | None = None, safety: float = 0.8):
+                 dt: float | None = None, safety: float = 0.8,
+                 bond_alpha: np.ndarray | None = None):
         if constraint not in ("penalty", "lagrange"):
             raise ModelError(f"overlap.constraint must be penalty or lagrange "
                              f"(got {constraint!r})")
@@ -69,6 +72,7 @@ class DemFemSystem:
         if not penalty > 0:
             raise ModelError(f"overlap.penalty must be positive (got {penalty})")
         self.sim, self.fem, self.constraint = sim, fem, constraint
+        self.bond_alpha = np.ones(sim.bonds.n) if bond_alpha is None else bond_alpha
         self.tied = np.ascontiguousarray(tied, dtype=np.int64)
         tie = sp.csr_matrix(tie)
         self.N = tie

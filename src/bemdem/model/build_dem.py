@@ -18,6 +18,8 @@ from bemdem.dem.calibrate import Calibration, calibrate
 from bemdem.dem.packing import (
     Packing,
     Region2D,
+    axis_rectangle,
+    fitted_columns,
     hexagonal_lattice,
     mean_coordination,
     random_packing,
@@ -168,13 +170,11 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
     try:
         if pk_spec.kind == "square":
             radius = float(pk_spec.radius)
-            x0, y0, x1, y1 = region.bounds()
-            rect = (region.circle is None and not region.holes and len(region.outer) == 4
-                    and np.allclose(np.sort(region.outer[:, 0]), [x0, x0, x1, x1])
-                    and np.allclose(np.sort(region.outer[:, 1]), [y0, y0, y1, y1]))
-            if rect:
-                n = max(1, int(round((x1 - x0) / (2 * radius))))
-                fit = (x1 - x0) / (2 * n)
+            rect = (axis_rectangle(region.outer)
+                    if region.circle is None and not region.holes else None)
+            if rect is not None:
+                x0, _, x1, _ = rect
+                n, fit = fitted_columns(x1 - x0, radius)
                 if abs(fit - radius) > 1e-9 * radius:
                     notes.append(f"{label}.packing.radius: {radius:g} m adjusted to {fit:.6g} m "
                                  f"so that {n} columns fill the {x1 - x0:g} m width")

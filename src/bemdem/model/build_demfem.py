@@ -18,7 +18,7 @@ import numpy as np
 
 from bemdem.dem.bonds import Bonds
 from bemdem.dem.calibrate import Calibration
-from bemdem.dem.packing import Packing, Region2D, mean_coordination
+from bemdem.dem.packing import Packing, Region2D, axis_rectangle, mean_coordination
 from bemdem.dem.simulation import Damping
 from bemdem.dem.state import Discs
 from bemdem.demfem import Bridging, DemFemSystem, weighted_system
@@ -175,11 +175,10 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
             or len(f.boundary.polygon) != 4 or pk.kind not in ("square", "hexagonal")):
         return None
     poly = np.asarray(f.boundary.polygon, float)
-    x0, y0 = poly.min(axis=0)
-    x1, y1 = poly.max(axis=0)
-    if not (np.allclose(np.sort(poly[:, 0]), [x0, x0, x1, x1])
-            and np.allclose(np.sort(poly[:, 1]), [y0, y0, y1, y1])):
+    rect = axis_rectangle(poly)
+    if rect is None:
         return None
+    x0, y0, x1, y1 = rect
     tol = 1e-9 * max(x1 - x0, y1 - y0)
     names = f.boundary.edge_names()
     mids = 0.5 * (poly + np.roll(poly, -1, axis=0))

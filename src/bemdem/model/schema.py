@@ -415,6 +415,13 @@ class BemSubdomain(_Strict):
 # --------------------------------------------------------------------------- DEM subdomain
 
 
+def _unknown_edges(conditions, names, what: str) -> list[InitErrorDetails]:
+    """A problem for every condition ``on`` an edge not in ``names`` ("{what} named ...")."""
+    return [_problem(("conditions", k, "on"),
+                     f"{what} named {c.on!r}; edge names: {_join(sorted(names))}", c.on)
+            for k, c in enumerate(conditions) if c.on not in names]
+
+
 class AnnulusSpec(_Strict):
     """An annulus (a disc when ``inner`` is 0)."""
 
@@ -570,13 +577,8 @@ class DemSubdomain(_Strict):
 
     @model_validator(mode="after")
     def _check(self) -> DemSubdomain:
-        names = set(self.edge_names())
-        problems = [
-            _problem(("conditions", k, "on"),
-                     f"no edge named {c.on!r}; edge names: {_join(sorted(names))}", c.on)
-            for k, c in enumerate(self.conditions) if c.on not in names
-        ]
-        _raise_problems("DemSubdomain", problems)
+        _raise_problems("DemSubdomain",
+                        _unknown_edges(self.conditions, self.edge_names(), "no edge"))
         return self
 
     def edge_names(self) -> set[str]:
@@ -656,14 +658,8 @@ class DemFemSubdomain(_Strict):
 
     @model_validator(mode="after")
     def _check(self) -> DemFemSubdomain:
-        names = self.edge_names()
-        problems = [
-            _problem(("conditions", k, "on"),
-                     f"neither mesh has an edge named {c.on!r}; edge names: "
-                     f"{_join(sorted(names))}", c.on)
-            for k, c in enumerate(self.conditions) if c.on not in names
-        ]
-        _raise_problems("DemFemSubdomain", problems)
+        _raise_problems("DemFemSubdomain", _unknown_edges(self.conditions, self.edge_names(),
+                                                          "neither mesh has an edge"))
         return self
 
     def edge_names(self) -> set[str]:

@@ -15,6 +15,14 @@ __all__ = ["plot_model", "plot_field", "plot_probes", "plot_reference", "plot_pr
            "plot_convergence"]
 
 
+def _save(fig, path: Path, dpi: int = 120) -> Path:
+    """Lay out, write the PNG and close the figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
+
 def _boundary_lines(mesh, u=None, scale=0.0):
     """Polylines of each element (sampled), optionally displaced by ``scale * u``."""
     xi = np.linspace(-1, 1, 9)
@@ -204,10 +212,7 @@ def plot_profile(path: Path, y: np.ndarray, uy: np.ndarray, y_ref: np.ndarray,
     for ax in (a, b):
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def plot_convergence(path: Path, residuals, force_residuals, tolerance: float,
@@ -226,7 +231,4 @@ def plot_convergence(path: Path, residuals, force_residuals, tolerance: float,
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
