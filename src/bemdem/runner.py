@@ -161,7 +161,7 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
     dem_results = {}
     partners = {}
     if coupled:
-        partners = _run_coupled(model, regions, dems, prog, summary)
+        partners = _run_coupled(model, regions, dems, prog, summary, out_dir)
         for name, p in partners.items():
             if name in regions:
                 solutions[name] = p.solution()
@@ -336,7 +336,8 @@ def _run_demfem(name, setup, model: Model, out_dir: Path, prog: _Progress, summa
                                                             model.output.figures)
 
 
-def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict) -> dict:
+def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict,
+                 out_dir: Path) -> dict:
     """Condense, sequence and iterate the coupled subdomains; record it in the summary."""
     from bemdem.coupled_run import build_partners, run_coupling
     from bemdem.errors import SolverError
@@ -385,6 +386,13 @@ def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict) ->
         res = getattr(exc, "result", None)
         if res is not None:
             summary["coupling"] = res.to_dict()
+        from bemdem.dem.driver import History
+        from bemdem.demfem_run import write_demfem_outputs
+
+        for name, p in partners.items():  # the state reached, for a look in ParaView
+            if name in dems:
+                summary["files"] += write_demfem_outputs(dems[name], History(p.history),
+                                                         out_dir, model.output.vtk, False)
         raise
     summary["coupling"] = result.to_dict()
     summary["converged"] = bool(result.converged)

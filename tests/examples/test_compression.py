@@ -217,3 +217,24 @@ def test_compression_holds_for_other_plates_loads_and_discs(tmp_path, a, h, E, p
     assert s["converged"] is True
     # the paper: 2e-4; measured 1.7e-5 and 8e-6
     assert s["validation"]["mean_relative_error"] < 5e-5, s["validation"]
+
+
+def test_a_failing_solve_keeps_what_was_computed(tmp_path, monkeypatch):
+    """A DEM/FEM solve that fails (divergence) in the second iteration stops the run with a
+    message; summary.json keeps the coupling history and the discs' state is written."""
+    from bemdem.demfem.region import DemFemRegion
+    from bemdem.errors import SolverError
+
+    solve = DemFemRegion.solve
+
+    def failing(self, conditions):
+        if self.solves == 1:
+            raise SolverError("DEM diverged (injected)")
+        return solve(self, conditions)
+
+    monkeypatch.setattr(DemFemRegion, "solve", failing)
+    r, s, out = _run(tmp_path)
+    assert r.exit_code == 1, r.output
+    assert s["status"] == "failed" and "injected" in s["message"]
+    assert len(s["coupling"]["residuals"]) == 1
+    assert (out / "lower_particles.vtu").is_file() and (out / "lower_fem.vtu").is_file()
