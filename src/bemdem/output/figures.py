@@ -94,10 +94,7 @@ def plot_model(path: Path, model_name: str, regions: dict, probes,
     ax.set_ylabel("y (m)")
     ax.set_title(f"{model_name}: model")
     ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, 120)
 
 
 def plot_field(path: Path, name: str, reg, sol, points, triangles, u, stress) -> Path:
@@ -122,10 +119,7 @@ def plot_field(path: Path, name: str, reg, sol, points, triangles, u, stress) ->
         ax.set_aspect("equal")
         ax.set_title(title)
     fig.suptitle(f"{name}: displacement (induced) and total stress, tension positive")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, 110)
 
 
 def plot_probes(path: Path, names, points, u, stress) -> Path | None:
@@ -149,10 +143,7 @@ def plot_probes(path: Path, names, points, u, stress) -> Path | None:
             ax.set_xlabel(f"distance along probe '{g}' (m)")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, 110)
 
 
 def plot_reference(path: Path, kind: str, curves: dict, radius: float) -> Path:
@@ -188,10 +179,7 @@ def plot_reference(path: Path, kind: str, curves: dict, radius: float) -> Path:
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, 110)
 
 
 def plot_profile(path: Path, y: np.ndarray, uy: np.ndarray, y_ref: np.ndarray,
