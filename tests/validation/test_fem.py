@@ -91,3 +91,22 @@ def test_annulus_mesh_is_valid_and_conserves_area():
         a = m.areas()
         assert np.all(a > 0)
         assert a.sum() == pytest.approx(np.pi * (9 - 1), rel=2e-3)
+
+
+@pytest.mark.parametrize("kind", ["quad4", "tri3"])
+def test_stress_anywhere_in_an_element_is_the_uniform_state(kind):
+    """Under a linear displacement field every point of every element has the stress
+    D eps (plane strain Hooke), including at off-centre local coordinates of a quad4."""
+    mesh = rectangle_mesh(0, 0, 2, 1, 0.25, kind)
+    mesh.nodes[:, 0] += 0.05 * np.sin(3 * mesh.nodes[:, 1])  # distorted elements
+    fem = FemModel(mesh, Elastic(3e10, 0.3, "strain"), 2500.0)
+    eps = np.array([[1e-4, 3e-5], [3e-5, -2e-4]])
+    fem.u[:] = mesh.nodes @ eps.T
+    rng = np.random.default_rng(0)
+    el = rng.integers(0, len(mesh.elements), 20)
+    nat = rng.uniform(-0.9, 0.9, (20, 2))
+    s = fem.stress_at(el, nat)
+    lam, G = 3e10 * 0.3 / (1.3 * 0.4), 3e10 / 2.6
+    tr = eps[0, 0] + eps[1, 1]
+    want = [lam * tr + 2 * G * eps[0, 0], lam * tr + 2 * G * eps[1, 1], 2 * G * eps[0, 1]]
+    np.testing.assert_allclose(s, np.tile(want, (20, 1)), rtol=1e-9, atol=1e-9 * abs(want[1]))
