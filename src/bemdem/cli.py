@@ -130,15 +130,33 @@ def run(
     ] = None,
     set_: SetOpt = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")] = False,
+    resume: Annotated[
+        Path | None,
+        typer.Option(
+            "--resume",
+            metavar="DIR",
+            help="Continue the staged excavation saved in DIR (an earlier run's output "
+            "folder) from its last completed stage; the model is the one saved there.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run a model and write its outputs."""
     from bemdem.model.load import load_model
 
-    m = load_model(model, set_ or ())
-    target = out_dir if out_dir is not None else Path("bemdem-out") / m.name
+    if resume is not None:
+        from bemdem.staged_run import saved_model
+
+        if out_dir is not None and Path(out_dir) != Path(resume):
+            raise BemdemError("--resume DIR writes into DIR; leave out --out or give the same")
+        m = saved_model(resume) if model is None else load_model(model, set_ or ())
+        target = Path(resume)
+    else:
+        m = load_model(model, set_ or ())
+        target = out_dir if out_dir is not None else Path("bemdem-out") / m.name
     from bemdem.runner import run_model
 
-    summary = run_model(m, out_dir=target, quiet=quiet)
+    summary = run_model(m, out_dir=target, quiet=quiet, resume=resume is not None)
     if not isinstance(summary, dict):
         summary = {}
     status = summary.get("status", "ok")

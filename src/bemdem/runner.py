@@ -70,7 +70,7 @@ class _Progress:
             st.update(f"{self._text}: {text}")
 
 
-def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
+def run_model(model: Model, out_dir: Path, quiet: bool = False, resume: bool = False) -> dict:
     """Build, solve and post-process ``model``; write results into ``out_dir``.
 
     Returns
@@ -82,6 +82,8 @@ def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
     ------
     ModelError
         For input problems found while building (after the summary is written).
+
+    ``resume``: continue a staged excavation from the last stage completed in ``out_dir``.
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -101,7 +103,7 @@ def run_model(model: Model, out_dir: Path, quiet: bool = False) -> dict:
     }
     t_start = time.perf_counter()
     try:
-        _run(model, out_dir, prog, summary)
+        _run(model, out_dir, prog, summary, resume)
         summary["status"] = "ok"
     except ModelError as exc:
         summary["status"] = "failed"
@@ -125,7 +127,8 @@ def _finish(summary, t_start, out_dir, write_json):
     write_json(out_dir / "summary.json", summary)
 
 
-def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
+def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict,
+         resume: bool = False) -> None:
     from bemdem.bem.interior import evaluate
     from bemdem.errors import SolverError
     from bemdem.model.build import build_dems, build_regions, locate_probes, require_supported
@@ -142,12 +145,8 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
             divisions = interface_divisions(model, regions)
         else:
             regions = build_regions(model)
+        _check_insitu(model)
         dems = build_dems(model, divisions)
-        if dems and any(abs(v) > 0 for v in model.insitu_stress.model_dump().values()):
-            raise ModelError(
-                "insitu_stress: installing an in-situ stress in a DEM subdomain is not "
-                "available yet; set it to zero for models with `type: dem`"
-            )
         probes = locate_probes(model, regions, dems)
     for name, reg in regions.items():
         m = reg.mesh
@@ -160,8 +159,10 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict) -> None:
     solutions = {}
     dem_results = {}
     partners = {}
+    if resume and not coupled:
+        raise ModelError("--resume continues a staged excavation; this model has none")
     if coupled:
-        partners = _run_coupled(model, regions, dems, prog, summary, out_dir)
+        partners = _run_coupled(model, regions, dems, prog, summary, out_dir, resume)
         for name, p in partners.items():
             if name in regions:
                 solutions[name] = p.solution()
@@ -336,8 +337,38 @@ def _run_demfem(name, setup, model: Model, out_dir: Path, prog: _Progress, summa
                                                             model.output.figures)
 
 
+def _check_insitu(model: Model) -> None:
+    """An in-situ stress is the state of an unbounded rock mass before excavation: the BEM
+    carries it to infinity; a DEM/FEM subdomain takes it only as the neighbour of an
+    infinite region, and a ``dem`` subdomain (no FEM zone to couple through) not at all."""
+    s = model.insitu_stress
+    stressed = any(abs(float(v)) > 0 for v in (s.sxx, s.syy, s.sxy))
+    subs = model.subdomains
+    infinite = {n for n, sd in subs.items() if sd.type == "bem" and sd.region == "infinite"}
+    for name, sd in subs.items():
+        if sd.type == "dem" and stressed:
+            raise ModelError(
+                f"insitu_stress: subdomain {name!r} is of type dem; an in-situ stress is "
+                "installed in `dem_fem` subdomains coupled to an infinite BEM region only; "
+                "set it to zero, or load the discs through their boundary conditions")
+        if sd.type != "dem_fem":
+            continue
+        neighbours = {s_ for i in model.interfaces if name in i.between for s_ in i.between}
+        if stressed and not (neighbours & infinite):
+            raise ModelError(
+                f"insitu_stress: subdomain {name!r} is not coupled to an infinite BEM region. "
+                "The in-situ stress is the stress of a rock mass without bounds; a model that "
+                "ends at finite boundaries would need them loaded by it (give those loads as "
+                "tractions instead, and set insitu_stress to zero), or add an infinite BEM "
+                "region around the DEM/FEM subdomain")
+        if sd.excavation is not None and not stressed:
+            raise ModelError(
+                f"subdomains.{name}.excavation: the model has no insitu_stress, so the "
+                "excavation would release nothing; give insitu_stress")
+
+
 def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict,
-                 out_dir: Path) -> dict:
+                 out_dir: Path, resume: bool = False) -> dict:
     """Condense, sequence and iterate the coupled subdomains; record it in the summary."""
     from bemdem.coupled_run import build_partners, run_coupling
     from bemdem.errors import SolverError
@@ -360,6 +391,29 @@ def _run_coupled(model: Model, regions, dems, prog: _Progress, summary: dict,
     for name, p in partners.items():
         if hasattr(p, "condense_seconds"):
             summary["subdomains"].setdefault(name, {})["condense_seconds"] = p.condense_seconds
+    from bemdem.staged_run import excavated
+
+    if excavated(dems) is not None:
+        from bemdem.dem.driver import History
+        from bemdem.demfem_run import demfem_summary, write_demfem_outputs
+        from bemdem.tunnel_run import run_excavation
+
+        try:
+            run_excavation(model, partners, ifaces, dems, prog, summary, out_dir, resume,
+                           progress=progress, dem_progress=dem_progress)
+        except SolverError:
+            for name, p in partners.items():  # the state reached, for a look in ParaView
+                if name in dems:
+                    summary["files"] += write_demfem_outputs(
+                        dems[name], History(p.history), out_dir, model.output.vtk, False)
+            raise
+        for name, p in partners.items():
+            if name in dems:
+                summary["subdomains"][name] = demfem_summary(dems[name], History(p.history))
+                summary["subdomains"][name]["solves"] = p.solves
+        return partners
+    if resume:
+        raise ModelError("--resume continues a staged excavation; this model has none")
     if model.coupling.mode == "condensed":
         from bemdem.coupled_run import run_condensed
 

@@ -21,9 +21,10 @@ Bonded (intact) contact, elastic and perfectly brittle::
     or |f_t| > R_t (shear)
 
 Unbonded (never bonded, or broken): compression-only normal spring and Coulomb friction
-with an incremental tangential spring::
+with an incremental tangential spring (``c_0``: the overlap a broken bond keeps from an
+installed compressive pre-strain, 0 otherwise)::
 
-    f_n = -k_n max(r_i + r_j - d, 0),   f_t <- clip(f_t + k_t v_t dt, -mu |f_n|, mu |f_n|)
+    f_n = -k_n max(r_i + r_j + c_0 - d, 0),   f_t <- clip(f_t + k_t v_t dt, -mu |f_n|, mu |f_n|)
 
 Time integration is the central-difference scheme of paper eqs. 7-12 (half-step
 velocities) with optional Cundall local damping ``F <- F - alpha |F| sign(v)`` applied per
@@ -82,7 +83,7 @@ def _dashpot_unbonded(fn, f_t, vn, vt, meff, kn, kt, damp_n, damp_t, mu):
 
 
 @njit(parallel=True, cache=True)
-def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
+def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, c0, ft, state, rn, rt, mu,
                 damp_n, damp_t, t_now, dt, out_f, out_mi, out_mj, t_break, x_break):
     """Forces of every bond (intact or broken) on its first particle ``[b, 2]`` and moments.
 
@@ -111,7 +112,7 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
                 x_break[b, 1] = x0[i, 1] + u[i, 1] + r[i] * ny
                 f_t = ft[b]
         if state[b] != INTACT:
-            ov = r[i] + r[j] - d
+            ov = r[i] + r[j] + c0[b] - d
             if ov > 0.0:
                 fn = -kn[b] * ov
                 f_t = _frictional(fn, f_t, kt[b], vt, dt, mu)
@@ -124,7 +125,7 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, ft, state, rn, rt, mu,
             if state[b] == INTACT:
                 fn += 2.0 * damp_n * np.sqrt(meff * kn[b]) * vn
                 f_t += 2.0 * damp_t * np.sqrt(meff * kt[b]) * vt
-            elif r[i] + r[j] - d > 0.0:
+            elif r[i] + r[j] + c0[b] - d > 0.0:
                 fn, f_t = _dashpot_unbonded(fn, f_t, vn, vt, meff, kn[b], kt[b], damp_n,
                                             damp_t, mu)
         out_f[b, 0] = fn * nx + f_t * tx
@@ -459,7 +460,7 @@ def critical_step_bound(x0, u, r, m, inertia, bi, bj, kn, kt, state, ci, cj, kn_
 
 
 @njit(cache=True)
-def strain_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, ft, state, ci, cj, kn_c, kt_c, ftc,
+def strain_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, c0, ft, state, ci, cj, kn_c, kt_c, ftc,
                   mu, dt):
     """Elastic energy of the springs, ``f_n^2 / (2 k_n) + f_t^2 / (2 k_t)`` summed.
 
@@ -482,7 +483,7 @@ def strain_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, ft, state, ci, cj, kn_c, 
                 fn = k_n * (d - d0[b])
                 f_t = f_t + k_t * vt * dt
             else:
-                ov = r[i] + r[j] - d
+                ov = r[i] + r[j] - d + (c0[b] if p == 0 else 0.0)
                 if ov <= 0.0:
                     continue
                 fn = -k_n * ov

@@ -52,6 +52,9 @@ class Bonds:
     state : [b] int8, 0 intact, 1 broken in tension, 2 broken in shear
     t_break : [b] time of breaking (nan while intact), s
     x_break : [b, 2] contact point at breaking, m
+    c0 : [b] overlap the contact keeps after breaking, m: the compressive part of an
+        installed pre-strain (an in-situ stress), so that a bond broken in shear under
+        compression still pushes (default 0)
     """
 
     i: np.ndarray
@@ -63,6 +66,11 @@ class Bonds:
     state: np.ndarray
     t_break: np.ndarray
     x_break: np.ndarray
+    c0: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.c0 is None:
+            self.c0 = np.zeros(self.i.shape[0])
 
     @classmethod
     def between(cls, positions, pairs, kn, kt) -> Bonds:
@@ -114,6 +122,14 @@ class Bonds:
     @property
     def n(self) -> int:
         return self.i.shape[0]
+
+    def subset(self, keep: np.ndarray, index: np.ndarray) -> Bonds:
+        """The bonds ``keep`` [b] bool, their particles renumbered by ``index`` (old id ->
+        new id)."""
+        k = np.asarray(keep, bool)
+        return Bonds(index[self.i[k]], index[self.j[k]], self.kn[k].copy(), self.kt[k].copy(),
+                     self.d0[k].copy(), self.ft[k].copy(), self.state[k].copy(),
+                     self.t_break[k].copy(), self.x_break[k].copy(), self.c0[k].copy())
 
     def counts(self) -> dict[str, int]:
         """Number of bonds in each state."""

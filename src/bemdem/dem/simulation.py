@@ -198,7 +198,7 @@ class Simulation:
         half_skin = 0.5 * self.skin
         for k in range(n):
             K.bond_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, b.i, b.j, b.kn, b.kt,
-                          b.d0, b.ft, b.state, law.tensile_strength, law.shear_strength,
+                          b.d0, b.c0, b.ft, b.state, law.tensile_strength, law.shear_strength,
                           law.friction, xi, xi, self.time, self.dt, self._bf, self._bmi,
                           self._bmj, b.t_break, b.x_break)
             if self._ci.shape[0]:
@@ -269,7 +269,7 @@ class Simulation:
         """Elastic energy stored in bond and contact springs, J."""
         d, b = self.discs, self.bonds
         return float(K.strain_energy(d.x0, d.u, d.v, d.omega, d.radius, b.i, b.j, b.kn, b.kt,
-                                     b.d0, b.ft, b.state, self._ci, self._cj, self.law.kn,
+                                     b.d0, b.c0, b.ft, b.state, self._ci, self._cj, self.law.kn,
                                      self.law.kt, self._cft, self.law.friction, self.dt))
 
     @property

@@ -52,6 +52,12 @@ class DemFemRegion:
         self._cost: dict = {}
         self.history: list[dict] = []
         self.solves = 0
+        self._pending: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def add_load(self, particles: np.ndarray, forces: np.ndarray) -> None:
+        """Add forces [k, 2] on ``particles`` [k], ramped in by the next solve like the
+        interface loads (e.g. a stage of support released), then held."""
+        self._pending.append((np.asarray(particles, np.int64), np.asarray(forces, float)))
 
     def is_supported(self) -> bool:
         return self._supported
@@ -73,6 +79,9 @@ class DemFemRegion:
         steps0 = s.steps
         if self.solves:
             self._fold_loads()
+        for ids, f in self._pending:
+            np.add.at(s.sim.discs.f_ext, ids, f)
+        self._pending = []
         prescribed = {"dem": None, "fem": None}
         if self._own is not None and self.solves == 0:
             prescribed = {k: (None if v is None else (v[0].copy(), v[1].copy()))

@@ -226,6 +226,7 @@ class DemFemSystem:
             sim.step(1, load=s, check_every=1 << 30, check_end=(k + 1) % 200 == 0)
             FK.element_forces(fem.Ke, fem.mesh.elements, fem.u, fem._fe)
             FK.gather_nodal(fem._fe, fem._ptr, fem._slot, fem.f_int)
+            fem.f_int += fem.f0
             FK.step(fem.u, fem.v, fem.mass, fem.fix, fem.vpres, fem.f_ext, s, fem.f_int,
                     fem.f_add, fem.alpha, fem.dt)
             fem.time += fem.dt

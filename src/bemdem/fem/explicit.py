@@ -91,6 +91,8 @@ class FemModel:
     fix : [n, 2] bool prescribed components, following ``vpres`` [n, 2]
     mass : [n] lumped nodal masses; dt_crit : critical step (Gershgorin bound on M^-1 K)
     f_add : [n, 2] further forces (not scaled by the load factor), e.g. overlap constraints
+    f0 : [n, 2] internal forces of the initial stress, ``int B^T sigma_0 w t dA`` (zero
+        until :meth:`add_initial_stress`); sigma0 : [e, 3] the initial stress per element
     weight : optional callable ``w(points [m, 2]) -> [m]`` in [0, 1], the bridging-domain
         weight ``1 - alpha`` of the FEM zone (Xiao & Belytschko 2004): the stiffness
         integrand is multiplied by ``w`` at every Gauss point and the element mass by the
@@ -133,6 +135,8 @@ class FemModel:
         self.alpha = float(damping)
         self.f_int = np.zeros((n, 2))
         self.f_add = np.zeros((n, 2))
+        self.f0 = np.zeros((n, 2))
+        self.sigma0 = np.zeros((mesh.elements.shape[0], 3))
         self._ptr, self._slot = _node_slots(mesh.elements, n)
         self._fe = np.zeros((mesh.elements.shape[0], 2 * nen))
         self.dt_crit = self._critical_step()
@@ -162,8 +166,30 @@ class FemModel:
         lam = float((rows / self.mass[:, None]).max())
         return 2.0 / np.sqrt(lam) if lam > 0 else np.inf
 
+    def add_initial_stress(self, sigma) -> None:
+        """Add a uniform initial stress ``sigma`` = (xx, yy, xy), Pa, tension positive:
+        the internal force becomes ``F_int = K u + f0`` with ``f0 = int B^T sigma_0 w t dA``
+        over the Gauss points (``w`` the bridging weight), and the element stresses
+        ``sigma_0 + D B u`` (the initial-stress method, Zienkiewicz & Taylor 2000,
+        section 2.4: the body stands in equilibrium under ``sigma_0`` when its boundary
+        carries ``sigma_0 n``)."""
+        sig = np.asarray(sigma, float).reshape(3)
+        B, detJ = _b_matrices(self.mesh, self._gauss())
+        fe = np.einsum("egki,k,eg->ei", B, sig, detJ * self.gauss_weight) * self.thickness
+        np.add.at(self.f0[:, 0], self.mesh.elements.ravel(), fe[:, 0::2].ravel())
+        np.add.at(self.f0[:, 1], self.mesh.elements.ravel(), fe[:, 1::2].ravel())
+        self.sigma0 += sig
+
+    def rebase(self) -> None:
+        """Make the current state the reference: the stresses and internal forces stay,
+        the displacements and velocities become zero (``f0 <- f0 + K u``)."""
+        self.sigma0 = self.stresses()
+        self.f0 = self.f0 + self.internal_forces()
+        self.u[:] = 0.0
+        self.v[:] = 0.0
+
     def internal_forces(self, u: np.ndarray | None = None) -> np.ndarray:
-        """Assembled ``F_int = K u`` [n, 2]."""
+        """Assembled elastic part ``K u`` [n, 2] of the internal forces (``f0`` apart)."""
         u = self.u if u is None else np.ascontiguousarray(u, float)
         f = np.empty_like(u)
         K.element_forces(self.Ke, self.mesh.elements, u, self._fe)
@@ -187,20 +213,22 @@ class FemModel:
         for k, (e, nat) in enumerate(zip(elements, np.asarray(local, float), strict=True)):
             one = FemMesh(self.mesh.nodes, self.mesh.elements[e:e + 1], self.mesh.kind)
             B, _ = _b_matrices(one, [tuple(nat)])
-            out[k] = self.D @ B[0, 0] @ self.u[self.mesh.elements[e]].ravel()
+            out[k] = self.sigma0[e] + self.D @ B[0, 0] @ self.u[self.mesh.elements[e]].ravel()
         return out
 
     def stresses(self) -> np.ndarray:
-        """Element stresses [e, 3] (xx, yy, xy) at the element centres."""
+        """Element stresses [e, 3] (xx, yy, xy) at the element centres, with the initial
+        stress."""
         B, _ = _b_matrices(self.mesh, [(0.0, 0.0)])
         ue = self.u[self.mesh.elements].reshape(len(self.mesh.elements), -1)
-        return np.einsum("kl,eli,ei->ek", self.D, B[:, 0], ue)
+        return self.sigma0 + np.einsum("kl,eli,ei->ek", self.D, B[:, 0], ue)
 
     def step(self, n: int = 1, scale: float = 1.0) -> None:
         """Advance ``n`` central-difference steps; non-finite results stop with a message."""
         for _ in range(n):
             K.element_forces(self.Ke, self.mesh.elements, self.u, self._fe)
             K.gather_nodal(self._fe, self._ptr, self._slot, self.f_int)
+            self.f_int += self.f0
             K.step(self.u, self.v, self.mass, self.fix, self.vpres, self.f_ext, scale,
                    self.f_int, self.f_add, self.alpha, self.dt)
             self.time += self.dt

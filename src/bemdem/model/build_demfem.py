@@ -22,6 +22,7 @@ from bemdem.dem.packing import Packing, Region2D, axis_rectangle, mean_coordinat
 from bemdem.dem.simulation import Damping
 from bemdem.dem.state import Discs
 from bemdem.demfem import Bridging, DemFemSystem, weighted_system
+from bemdem.demfem.insitu import Excavation, excavate, prestrain_bonds, strain_of
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import (
@@ -69,6 +70,8 @@ class DemFemSetup:
     fem_edges: dict[str, np.ndarray] = field(default_factory=dict)
     coordination: float = 0.0
     area_per_particle: float = 0.0
+    excavation: Excavation | None = None
+    insitu: np.ndarray | None = None
 
     @property
     def sim(self):
@@ -248,6 +251,57 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     return spec_fem, mesh, note
 
 
+def _opening(spec, label: str) -> Region2D:
+    ex = spec.excavation
+    try:
+        if ex.circle is not None:
+            c = ex.circle
+            return Region2D.annulus(tuple(c.center), 0.0, float(c.radius))
+        return Region2D(np.asarray(ex.polygon, float))
+    except ModelError as exc:
+        raise ModelError(f"{label}.excavation: {exc}") from None
+
+
+def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
+              fem_region: Region2D, bridging: Bridging, strain0):
+    """Take the opening's discs out; their bonds' in-situ forces become the support."""
+    from dataclasses import replace
+
+    opening = _opening(spec, label)
+    ring = _outline(opening)
+    scale = dem_region._scale()
+    outside = ~dem_region.contains(ring, margin=1e-9 * scale)
+    if np.any(outside):
+        p = ring[np.flatnonzero(outside)[0]]
+        raise ModelError(f"{label}.excavation leaves the DEM region (its boundary passes "
+                         f"{np.round(p, 6).tolist()}, outside the discs): the opening must lie "
+                         "within subdomains.*.dem.region")
+    if np.any(fem_region.contains(ring, margin=1e-9 * scale)):
+        raise ModelError(f"{label}.excavation reaches into the FEM zone: the opening's wall "
+                         "must be made of discs only")
+    try:
+        keep, kept, wall, support = excavate(pk.positions, pk.radii, bonds, opening, strain0,
+                                             weight=bridging.alpha)
+    except ModelError as exc:
+        raise ModelError(f"{label}.excavation: {exc}") from None
+    ex = spec.excavation
+    exc = Excavation(opening, ex.name, wall, support, int(np.count_nonzero(~keep)),
+                     [float(s) for s in ex.stages])
+    return replace(pk, positions=pk.positions[keep], radii=pk.radii[keep]), kept, exc
+
+
+def _outline(region: Region2D, n: int = 256) -> np.ndarray:
+    """Points along a region's outer boundary."""
+    if region.circle is not None:
+        cx, cy, _, rout = region.circle
+        th = 2 * np.pi * np.arange(n) / n
+        return np.column_stack([cx + rout * np.cos(th), cy + rout * np.sin(th)])
+    ring = region.outer
+    seg = np.roll(ring, -1, axis=0) - ring
+    s = np.linspace(0, 1, 16, endpoint=False)
+    return (ring[:, None, :] + s[None, :, None] * seg[:, None, :]).reshape(-1, 2)
+
+
 def _edge_nodes(mesh: FemMesh, edge) -> np.ndarray:
     if edge[0] == "segment":
         return nodes_on_segment(mesh, edge[1], edge[2])
@@ -366,6 +420,14 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
                             particles=(pk.positions, pk.radii))
     except ModelError as exc:
         raise ModelError(f"{label}.overlap: {exc}") from None
+    elastic = Elastic(float(mat.E), float(mat.nu), model.plane)
+    sigma0 = np.array([float(model.insitu_stress.sxx), float(model.insitu_stress.syy),
+                       float(model.insitu_stress.sxy)])
+    strain0 = strain_of(sigma0, elastic)
+    exc = None
+    if spec.excavation is not None:
+        pk, bonds, exc = _excavate(spec, label, pk, bonds, dem_region, fem_region, bridging,
+                                   strain0)
     pos, r = pk.positions, pk.radii
     rmax = float(r.max())
     discs = Discs.from_packing(pos, r, float(mat.density), t)
@@ -441,8 +503,8 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     damping = Damping(spec.dem.damping.kind, float(spec.dem.damping.coefficient))
     try:
         system = weighted_system(
-            discs, bonds, law, damping, mesh, Elastic(float(mat.E), float(mat.nu), model.plane),
-            float(mat.density), bridging, spec.overlap.constraint, float(spec.overlap.penalty),
+            discs, bonds, law, damping, mesh, elastic, float(mat.density), bridging,
+            spec.overlap.constraint, float(spec.overlap.penalty),
             dt=spec.time_step.dt, safety=float(spec.time_step.safety),
             untied=np.arange(n_all) >= n_real)
     except ModelError as exc:
@@ -457,8 +519,14 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
             "column with elements of one radius); use elements of at least one diameter")
     system.fem.f_ext[:] = f_nodes
     system.fem.f_ext[fmask] = 0.0
+    if np.any(sigma0 != 0):
+        # bond pre-strain after the weighting, so that each model carries its share
+        prestrain_bonds(system.sim.discs.x0, system.sim.bonds, strain0)
+        system.fem.add_initial_stress(sigma0)
+    if exc is not None:
+        system.base_p[exc.wall] += exc.support
     coord = mean_coordination(n_real, np.column_stack([bonds.i, bonds.j])[
         (bonds.i < n_real) & (bonds.j < n_real)])
     return DemFemSetup(name, spec, system, dem_region, fem_region, mesh, bridging, pk, n_real,
                        cal, {"dem": (dmask, dtarget), "fem": (fmask, ftarget)}, dem_edges,
-                       fem_edges, coord, cell)
+                       fem_edges, coord, cell, exc, sigma0)

@@ -636,6 +636,43 @@ class OverlapSpec(_Strict):
     penalty: Number = Field(default=1.0, gt=0, description="Penalty, in bond stiffnesses.")
 
 
+class ExcavationSpec(_Strict):
+    """An opening excavated in stages from the DEM region (convergence-confinement).
+
+    The discs whose centres lie inside are removed; their action on the wall at the
+    in-situ state (the forces of the bonds cut) becomes a support load, released in
+    ``stages`` (the fraction of it left at each stage)."""
+
+    circle: CircleSpec | None = Field(default=None, description="A circular opening.")
+    polygon: list[Point] | None = Field(default=None, min_length=3,
+                                        description="A polygonal opening (a horseshoe, say).")
+    name: str = Field(default="wall", min_length=1,
+                      description="Name of the opening's wall (for probes and outputs).")
+    stages: list[Number] = Field(default_factory=lambda: [1.0, 0.7, 0.4, 0.1, 0.0],
+                                 min_length=1,
+                                 description="Support left at each stage, from 1 to 0.")
+    full: bool = Field(default=True, description="The last stage leaves no support.")
+
+    @model_validator(mode="after")
+    def _check(self) -> ExcavationSpec:
+        problems: list[InitErrorDetails] = []
+        if (self.circle is None) == (self.polygon is None):
+            problems.append(_problem((), "give exactly one of `circle` and `polygon`", None))
+        st = [float(s) for s in self.stages]
+        bad = [k for k, s in enumerate(st) if not 0.0 <= s <= 1.0]
+        if bad:
+            problems.append(_problem(("stages", bad[0]), "a support fraction lies in [0, 1]",
+                                     st[bad[0]]))
+        elif any(b >= a for a, b in zip(st, st[1:], strict=False)):
+            problems.append(_problem(("stages",), "must decrease from stage to stage", st))
+        elif self.full and st[-1] != 0.0:
+            problems.append(_problem(
+                ("stages",), "full excavation (`full: true`) must end at zero support; end "
+                "the list with 0.0, or set `full: false` to stop with support left", st))
+        _raise_problems("ExcavationSpec", problems)
+        return self
+
+
 class DemFemSubdomain(_Strict):
     """Bonded discs with an overlapping explicit FEM zone, one subdomain (paper 4.2)."""
 
@@ -655,6 +692,9 @@ class DemFemSubdomain(_Strict):
         "and disc forces by tributary length, shared by the bridging weights).",
     )
     snapshots: int = Field(default=1, ge=1, description="VTK snapshots over the run.")
+    excavation: ExcavationSpec | None = Field(
+        default=None, description="An opening excavated in stages (needs an in-situ stress "
+        "and an infinite BEM neighbour).")
 
     @model_validator(mode="after")
     def _check(self) -> DemFemSubdomain:
@@ -663,7 +703,10 @@ class DemFemSubdomain(_Strict):
         return self
 
     def edge_names(self) -> set[str]:
-        return set(self.fem.edge_names()) | set(self.dem.region.edge_names())
+        names = set(self.fem.edge_names()) | set(self.dem.region.edge_names())
+        if self.excavation is not None:
+            names.add(self.excavation.name)
+        return names
 
 
 #: A subdomain, discriminated by ``type``.

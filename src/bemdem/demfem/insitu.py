@@ -1,0 +1,154 @@
+"""In-situ stress in a DEM/FEM subdomain, and the excavation of an opening in it.
+
+The rock stood under a uniform in-situ stress ``sigma_0`` before anything was dug
+(tension positive).  The subdomain is brought to that state with zero displacement:
+
+- the FEM zone carries ``sigma_0`` as an initial stress (:meth:`FemModel.add_initial_stress`);
+- every bond is given the pre-strain of the uniform strain ``eps_0 = D^-1 sigma_0``: its
+  normal and tangential springs carry what the affine motion ``delta = eps_0 l`` of its
+  branch vector ``l`` would have loaded them with, ``f_n = k_n n . delta``, ``f_t = k_t t .
+  delta`` (through the rest length ``d_0`` and the stored tangential force, so that the
+  bond law and its strengths act on the total forces).  On a calibrated lattice the
+  Love-Weber stress of those forces is ``sigma_0`` exactly (the lattice's affine stiffness is
+  ``D``, :mod:`bemdem.dem.calibrate`), and they balance at every disc;
+- an opening is excavated by removing the discs whose centres lie in it; the bonds it cuts
+  pulled or pushed on the wall discs with their pre-strain forces, which become the support
+  load ``F_s`` (the convergence-confinement method: the support pressure is the action of
+  the removed rock, Panet 1995).  At full support the wall stands as before; the stages
+  release it, ``s F_s`` with ``s`` from 1 to 0.
+
+The cut bonds' moments (from their tangential forces, nil under an isotropic stress) are
+not carried by the support: the relaxation at full support takes up that small imbalance
+before the reference state is fixed (:func:`rebase`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bemdem.dem.bonds import Bonds
+from bemdem.dem.packing import Region2D
+from bemdem.elastic import Elastic
+from bemdem.errors import ModelError
+from bemdem.fem.explicit import d_matrix
+
+__all__ = ["Excavation", "strain_of", "affine_bond_forces", "prestrain_bonds", "excavate",
+           "rebase"]
+
+
+def strain_of(stress, material: Elastic) -> np.ndarray:
+    """The uniform strain ``(eps_xx, eps_yy, gamma_xy) = D^-1 (s_xx, s_yy, s_xy)`` of the
+    plane elasticity matrix ``D`` (plane strain or stress as the material says)."""
+    return np.linalg.solve(d_matrix(material), np.asarray(stress, float).reshape(3))
+
+
+def _affine(positions, i, j, kn, kt, strain):
+    """Normal and tangential spring forces and frames of bonds under the affine strain."""
+    l = positions[j] - positions[i]
+    d = np.linalg.norm(l, axis=1)
+    n = l / d[:, None]
+    t = np.column_stack([-n[:, 1], n[:, 0]])
+    exx, eyy, gxy = strain
+    eps = np.array([[exx, 0.5 * gxy], [0.5 * gxy, eyy]])
+    delta = l @ eps.T
+    dn = np.einsum("bk,bk->b", n, delta)
+    dt = np.einsum("bk,bk->b", t, delta)
+    return kn * dn, kt * dt, n, t, d, dn
+
+
+def affine_bond_forces(positions, i, j, kn, kt, strain) -> np.ndarray:
+    """Force [b, 2] each bond ``(i, j)`` exerts on its first particle under the affine
+    strain ``(eps_xx, eps_yy, gamma_xy)``: ``f_n n + f_t t`` (tension positive, as in
+    :mod:`bemdem.dem._kernels`)."""
+    fn, ft, n, t, _, _ = _affine(np.asarray(positions, float), i, j, np.asarray(kn, float),
+                                 np.asarray(kt, float), strain)
+    return fn[:, None] * n + ft[:, None] * t
+
+
+def prestrain_bonds(positions, bonds: Bonds, strain) -> None:
+    """Load every intact bond with the affine strain at the current ``positions``:
+    ``d_0 <- d - n . delta``, ``f_t <- k_t t . delta``, and the overlap a broken bond keeps,
+    ``c_0 = max(-n . delta, 0)`` (compression goes on pushing after a break)."""
+    if bonds.n == 0:
+        return
+    fn, ft, _, _, d, dn = _affine(np.asarray(positions, float), bonds.i, bonds.j, bonds.kn,
+                                  bonds.kt, strain)
+    intact = bonds.state == 0
+    bonds.d0[intact] = (d - dn)[intact]
+    bonds.ft[intact] = ft[intact]
+    bonds.c0[intact] = np.maximum(-dn, 0.0)[intact]
+
+
+@dataclass
+class Excavation:
+    """An opening and what replaces the discs taken out of it.
+
+    Attributes
+    ----------
+    region : the opening; name : its wall's name
+    wall : [k] ids (after removal) of the discs that were bonded to removed ones
+    support : [k, 2] the removed discs' pre-strain forces on them, N (full support)
+    removed : number of discs removed; stages : support fractions, 1 to 0
+    """
+
+    region: Region2D
+    name: str
+    wall: np.ndarray
+    support: np.ndarray
+    removed: int
+    stages: list[float]
+
+
+def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
+             weight=None) -> tuple[np.ndarray, Bonds, np.ndarray, np.ndarray]:
+    """Remove the discs whose centres lie in ``opening``.
+
+    Returns ``(keep [n] bool, bonds of the kept discs renumbered, wall [k] new ids,
+    support [k, 2])``: the support is the sum, on each wall disc, of the affine
+    pre-strain forces of the bonds cut (``weight(points)`` the bridging weight of a bond at
+    its midpoint, 1 by default).
+
+    Raises
+    ------
+    ModelError
+        If the opening holds no disc centre, or every disc.
+    """
+    pos = np.asarray(positions, float)
+    inside = opening.contains(pos)
+    if not np.any(inside):
+        raise ModelError("the excavation holds no disc centre: it lies outside the discs or "
+                         "is smaller than one disc")
+    if np.all(inside):
+        raise ModelError("the excavation takes every disc of the DEM region")
+    keep = ~inside
+    index = np.cumsum(keep) - 1
+    cut = inside[bonds.i] != inside[bonds.j]
+    ci, cj = bonds.i[cut], bonds.j[cut]
+    f_i = affine_bond_forces(pos, ci, cj, bonds.kn[cut], bonds.kt[cut], strain)
+    if weight is not None and len(ci):
+        f_i = f_i * np.asarray(weight(0.5 * (pos[ci] + pos[cj])), float)[:, None]
+    wall_old = np.where(keep[ci], ci, cj)
+    f_on_wall = np.where(keep[ci][:, None], f_i, -f_i)
+    wall_u, inv = np.unique(wall_old, return_inverse=True)
+    support = np.zeros((len(wall_u), 2))
+    np.add.at(support, inv, f_on_wall)
+    kept = bonds.subset(~inside[bonds.i] & ~inside[bonds.j], index)
+    return keep, kept, index[wall_u], support
+
+
+def rebase(system) -> float:
+    """Make the current state of a DEM/FEM system its reference (the in-situ state with zero
+    induced displacement): the discs' positions and the FE stresses stay, displacements,
+    rotations and velocities become zero.  Returns the largest displacement removed, m."""
+    d = system.sim.discs
+    moved = float(max(np.abs(d.u).max(initial=0.0), np.abs(system.fem.u).max(initial=0.0)))
+    d.x0 = np.ascontiguousarray(d.x0 + d.u)
+    d.u[:] = 0.0
+    d.v[:] = 0.0
+    d.theta[:] = 0.0
+    d.omega[:] = 0.0
+    system.sim.work[:] = 0.0
+    system.fem.rebase()
+    return moved
