@@ -180,8 +180,8 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
                    out_dir: Path, resume: bool = False, progress=None,
                    dem_progress=None) -> None:
     """Install, run the stages (recording each), and evaluate; fills ``summary``."""
-    from bemdem.demfem_run import demfem_probes, write_fem_vtk
     from bemdem.dem.output import write_bonds_vtk, write_particles_vtk
+    from bemdem.demfem_run import demfem_probes, write_fem_vtk
     from bemdem.output import write_probes_csv
 
     name = excavated(dems)
