@@ -149,6 +149,9 @@ def run(
 
         if out_dir is not None and Path(out_dir) != Path(resume):
             raise BemdemError("--resume DIR writes into DIR; leave out --out or give the same")
+        if model is None and set_:
+            raise BemdemError("--set changes the model: with --resume give the model too (the "
+                              "same file and --set options as the run being resumed)")
         m = saved_model(resume) if model is None else load_model(model, set_ or ())
         target = Path(resume)
     else:

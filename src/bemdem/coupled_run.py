@@ -146,6 +146,18 @@ def build_partners(model: Model, regions: dict, dems: dict, progress=None):
                 ref_points[iface.key] = pts
     for name, edges in fem_edges.items():
         setup = dems[name]
+        for key in edges:
+            for bem in (s for s in bem_edges if key in bem_edges[s]):
+                pts = partners[bem].interface_nodes(key)
+                scale = max(float(np.ptp(pts, axis=0).max()), 1e-300)
+                inside = setup.fem_region.contains(pts, margin=1e-6 * scale)
+                if np.any(inside):
+                    p = pts[np.flatnonzero(inside)[0]]
+                    raise ModelError(
+                        f"interface {key}: the edge {edges[key]!r} of BEM region {bem!r} runs "
+                        f"inside the FEM zone of {name!r} (its node {np.round(p, 6).tolist()} "
+                        "is inside the zone): the BEM region would overlap the FEM zone; put "
+                        "the interface on the zone's outer edge (same curve, same radius)")
         qs = setup.spec.quasi_static
         ids = {}
         for key, edge in edges.items():

@@ -49,8 +49,9 @@ def fem_field(setup: DemFemSetup, points: np.ndarray):
 
 
 def demfem_probes(setup: DemFemSetup, points: np.ndarray, radius: float | None):
-    """Probes: in the FEM-only part the FE field; in the DEM region (the overlap included)
-    the mean displacement of the discs near the point and the Love-Weber stress over a
+    """Probes: in the FEM zone the FE field where the measurement circle would reach out of
+    the discs' region (the FEM-only part and the overlap's edge); elsewhere the mean
+    displacement of the discs near the point and the Love-Weber stress over a
     circle (default three mean diameters), bond forces divided by their bridging weight so
     that the measure is the DEM's full stress.  In the overlap the FE nodes near the
     zone's end weigh little and are held only through the tie; the discs, tied to the same
@@ -58,7 +59,8 @@ def demfem_probes(setup: DemFemSetup, points: np.ndarray, radius: float | None):
     pts = np.atleast_2d(np.asarray(points, float))
     sim = setup.system.sim
     rad = radius if radius is not None else 6.0 * float(np.mean(sim.discs.radius[:setup.n_real]))
-    use_fem = setup.bridging.in_fem(pts) & ~setup.bridging.in_dem(pts)
+    # the FE field wherever the measurement circle would leave the discs' region
+    use_fem = setup.bridging.in_fem(pts) & ~setup.dem_region.contains(pts, margin=rad)
     u, s = fem_field(setup, pts)
     dem = np.flatnonzero(~use_fem)
     if dem.size:

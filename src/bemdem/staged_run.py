@@ -180,11 +180,11 @@ def run_stages(model, name: str, setup, partners: dict, ifaces: list, out_dir: P
         rec["seconds"] = time.perf_counter() - t0
         rec["steps"] = region.system.steps - steps0
         rec["bonds"] = region.system.sim.bonds.counts()
+        if on_stage is not None:  # completes the record (and writes the stage's outputs)
+            on_stage(k, rec)
         records.append(rec)
         prev = s_k
         save_state(Path(out_dir) / STATE_DIR, model, partners, out, initial)
-        if on_stage is not None:
-            on_stage(k, rec)
     return out
 
 

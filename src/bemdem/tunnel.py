@@ -37,10 +37,16 @@ def wall_displacements(positions: np.ndarray, u: np.ndarray, center) -> np.ndarr
 
 def kirsch_wall(positions: np.ndarray, center, radius: float, insitu, E: float, nu: float,
                 plane: str = "strain") -> np.ndarray:
-    """Kirsch's radial displacement [n] at ``positions`` (induced by the excavation)."""
+    """Kirsch's radial displacement [n] at ``positions`` (induced by the excavation); a
+    point inside the opening's circle (a wall disc's centre can be, see
+    :func:`bemdem.demfem.insitu.wall_offset`) takes the wall's value at its angle."""
     sxx, syy, sxy = (float(v) for v in insitu)
-    ur, _ = kirsch_polar_displacement(np.asarray(positions, float), np.asarray(center, float),
-                                      float(radius), sxx, syy, sxy, E, nu, plane)
+    c = np.asarray(center, float)
+    p = np.asarray(positions, float)
+    d = p - c
+    rho = np.hypot(d[:, 0], d[:, 1])
+    p = c + d * (np.maximum(rho, float(radius)) / rho)[:, None]
+    ur, _ = kirsch_polar_displacement(p, c, float(radius), sxx, syy, sxy, E, nu, plane)
     return ur
 
 

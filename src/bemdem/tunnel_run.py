@@ -124,7 +124,45 @@ def _elastic(setup) -> bool:
     return not (np.isfinite(law.tensile_strength) or np.isfinite(law.shear_strength))
 
 
-def validation(setup, model) -> dict:
+def _radial_lines(setup, model, partners: dict, c, a, s0, E, nu, rm0, rd) -> dict:
+    """u_r and sigma_tt along the rays of the named wall points, from the wall out to 8 a:
+    discs (Love-Weber) in the DEM region, the FE field in the FEM-only part, the BEM
+    beyond, each against Kirsch (circle means where the discs measure)."""
+    from bemdem.bem.interior import evaluate
+    from bemdem.bem.partner import BemPartner
+    from bemdem.demfem_run import demfem_probes
+
+    bems = [p for p in partners.values() if isinstance(p, BemPartner)]
+    radii = a * np.concatenate([np.linspace(1.0 + (rm0 + 2 * rd) / a, 3.0, 9)[:-1],
+                                np.array([3.0, 3.5, 4.0, 5.0, 6.0, 8.0])])
+    out = {}
+    for name, ang in POINTS.items():
+        th = np.radians(ang)
+        pts = c + radii[:, None] * np.array([np.cos(th), np.sin(th)])
+        u = np.full((len(pts), 2), np.nan)
+        s = np.full((len(pts), 3), np.nan)
+        mine = setup.contains(pts)
+        ref = kirsch_stress(pts, c, a, *s0)
+        ref = np.column_stack(ref)
+        if np.any(mine):
+            u[mine], s[mine], rm = demfem_probes(setup, pts[mine], model.output.measure_radius)
+            sel = mine & setup.dem_region.contains(pts, margin=rm)
+            if np.any(sel):
+                ref[sel] = kirsch_circle_mean(pts[sel], rm, c, a, s0)
+        for p in bems:
+            left = np.flatnonzero(~mine & np.isnan(u[:, 0]))
+            if left.size:
+                ub, sb, _ = evaluate(p.region, p.solution(), pts[left], check=False)
+                ok = np.isfinite(ub[:, 0])
+                u[left[ok]], s[left[ok]] = ub[ok], sb[ok]
+        urk = kirsch_wall(pts, c, a, s0, E, nu, model.plane)
+        out[name] = {"r": radii.tolist(), "u_r": wall_displacements(pts, u, c).tolist(),
+                     "u_r_kirsch": urk.tolist(), "sigma_tt": _tt(s, pts, c).tolist(),
+                     "sigma_tt_kirsch": _tt(ref, pts, c).tolist()}
+    return out
+
+
+def validation(setup, model, partners: dict | None = None) -> dict:
     """The final state against Kirsch (circular opening): wall u_r, stresses at 1.5 a
     and near the wall, radial lines at the crown and the springline."""
     from bemdem.demfem_run import demfem_probes
@@ -173,6 +211,8 @@ def validation(setup, model) -> dict:
                         "u_r_kirsch": urk_p.tolist(), "sigma_tt": tt.tolist(),
                         "sigma_tt_kirsch": ttk.tolist()}
     out.update(rings)
+    if partners is not None:
+        out["radial"] = _radial_lines(setup, model, partners, c, a, s0, E, nu, rm0, rd)
     return out
 
 
@@ -263,5 +303,10 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
         "max_depth": max(r["depth"] for r in rows),
         "by_stage": [{"stage": s["stage"], **s["new_broken"]} for s in stages]}
     if _circle(setup) is not None and _elastic(setup) and float(exc.stages[-1]) == 0.0:
-        summary["validation"] = validation(setup, model)
+        summary["validation"] = validation(setup, model, partners)
     summary["excavation"]["grc"] = grc
+    if model.output.figures:
+        from bemdem.output.tunnel_figures import plot_tunnel
+
+        with prog.stage("figures", "drawing the excavation's figures"):
+            files += [p.name for p in plot_tunnel(out_dir, setup, summary, model.name)]

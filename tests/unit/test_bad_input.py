@@ -325,14 +325,14 @@ def test_nonexistent_model_file(tmp_path):
 
 
 def test_nonexistent_example_name(tmp_path):
-    result, _ = run(tmp_path, None, "tunnel")
-    assert_clean_failure(result, "'tunnel'", "built-ins: compression, dem_block, "
-                         "demfem_column, horseshoe, kirsch, plate")
+    result, _ = run(tmp_path, None, "nosuch")
+    assert_clean_failure(result, "'nosuch'", "built-ins: compression, dem_block, "
+                         "demfem_column, horseshoe, kirsch, plate, tunnel")
 
 
 def test_show_nonexistent_example():
-    result = CliRunner().invoke(app, ["show", "tunnel"])
-    assert_clean_failure(result, "no built-in example named 'tunnel'", "kirsch")
+    result = CliRunner().invoke(app, ["show", "nosuch"])
+    assert_clean_failure(result, "no built-in example named 'nosuch'", "kirsch")
 
 
 @pytest.mark.parametrize("item", ["materials.rock.E", "materials.rock.E 2e10", ""])

@@ -35,7 +35,7 @@ from bemdem.errors import ModelError
 from bemdem.fem.explicit import d_matrix
 
 __all__ = ["Excavation", "strain_of", "affine_bond_forces", "prestrain_bonds", "excavate",
-           "rebase"]
+           "rebase", "boundary_distance", "wall_offset"]
 
 
 def strain_of(stress, material: Elastic) -> np.ndarray:
@@ -91,6 +91,7 @@ class Excavation:
     wall : [k] ids (after removal) of the discs that were bonded to removed ones
     support : [k, 2] the removed discs' pre-strain forces on them, N (full support)
     removed : number of discs removed; stages : support fractions, 1 to 0
+    offset : how far inside the opening's boundary the discs were cut, m
     """
 
     region: Region2D
@@ -99,11 +100,70 @@ class Excavation:
     support: np.ndarray
     removed: int
     stages: list[float]
+    offset: float = 0.0
+
+
+def boundary_distance(region: Region2D, points) -> np.ndarray:
+    """Signed distance [n] of points from a region's boundary, positive outside it."""
+    p = np.atleast_2d(np.asarray(points, float))
+    if region.circle is not None:
+        cx, cy, rin, rout = region.circle
+        rho = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
+        d = rho - rout
+        return d if rin <= 0 else np.maximum(d, rin - rho)
+    best = np.full(len(p), np.inf)
+    for ring in (region.outer, *region.holes):
+        a, b = ring, np.roll(ring, -1, axis=0)
+        ab = b - a
+        t = np.clip(np.einsum("nmk,mk->nm", p[:, None] - a[None], ab)
+                    / np.einsum("mk,mk->m", ab, ab), 0.0, 1.0)
+        q = a[None] + t[..., None] * ab[None]
+        best = np.minimum(best, np.linalg.norm(p[:, None] - q, axis=2).min(axis=1))
+    return np.where(region.contains(p), -best, best)
+
+
+def wall_offset(positions, bonds: Bonds, opening: Region2D, spacing: float) -> float:
+    """How far inside the opening's boundary the discs are cut, ``d`` (m).
+
+    Removing the discs whose centres lie in the opening (the usual rule) leaves a wall of
+    discs whose centres stand on average some 0.5 to 0.7 radii outside it, and the wall's
+    bonds then behave as if the hole were larger: on a circular tunnel (Kirsch) the far
+    field reads 4 to 6 % too large with discs of a / 20, 3.5 % with a / 40, first order in
+    r / a.  Taking the hole's boundary at the wall discs' centres instead (cutting deeper,
+    until their mean signed distance from the boundary is zero, ``d_c``) overshoots: -0.7
+    to -4.5 % at a / 20.  The wall's surface lies between the two: ``d = d_c / 2``
+    brought the far field (BEM at 8 a) to +1.5, +0.04, -0.5 and -0.1 % for four placements
+    of the lattice at a / 20 (K0 = 1) and -0.1 % at a / 40 (K0 = 0.5); the wall points
+    scatter by about r / a around it, with the lattice's pattern along the wall.  ``d_c``
+    is searched over ``[0, 2 spacing]`` (0 if the wall centres lie inside on average
+    already)."""
+    pos = np.asarray(positions, float)
+    sd = boundary_distance(opening, pos)
+
+    def mean_wall(d):
+        inside = sd < -d
+        cut = inside[bonds.i] != inside[bonds.j]
+        if not np.any(cut) or np.all(inside):
+            return np.nan
+        w = np.unique(np.where(inside[bonds.i[cut]], bonds.j[cut], bonds.i[cut]))
+        return float(sd[w].mean())
+
+    cands = np.unique(np.clip(-sd[(sd < 0) & (sd > -2 * spacing)], 0, None))
+    best_d, best = 0.0, mean_wall(0.0)
+    if not best > 0:
+        return 0.0
+    for d in np.concatenate([[0.0], cands + 1e-12 * spacing]):
+        m = mean_wall(d)
+        if np.isfinite(m) and abs(m) < abs(best):
+            best_d, best = float(d), m
+    return 0.5 * best_d
 
 
 def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
-             weight=None) -> tuple[np.ndarray, Bonds, np.ndarray, np.ndarray]:
-    """Remove the discs whose centres lie in ``opening``.
+             weight=None, offset: float = 0.0) -> tuple[np.ndarray, Bonds, np.ndarray,
+                                                        np.ndarray]:
+    """Remove the discs whose centres lie in ``opening`` deeper than ``offset`` (m, see
+    :func:`wall_offset`).
 
     Returns ``(keep [n] bool, bonds of the kept discs renumbered, wall [k] new ids,
     support [k, 2])``: the support is the sum, on each wall disc, of the affine
@@ -116,7 +176,8 @@ def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
         If the opening holds no disc centre, or every disc.
     """
     pos = np.asarray(positions, float)
-    inside = opening.contains(pos)
+    inside = (boundary_distance(opening, pos) < -offset) if offset > 0 \
+        else opening.contains(pos)
     if not np.any(inside):
         raise ModelError("the excavation holds no disc centre: it lies outside the discs or "
                          "is smaller than one disc")

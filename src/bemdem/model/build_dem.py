@@ -155,10 +155,11 @@ def edge_particles(edge, pos, radii, rmax):
 
 
 def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: PackingSpec,
-                  bs: BondSpec, label: str):
+                  bs: BondSpec, label: str, origin=None):
     """Packing, calibration (``kn: auto``), bonds, contact law and the lattice cell area.
 
-    Returns ``(packing, calibration | None, bonds, law, cell_area, notes)``.
+    Returns ``(packing, calibration | None, bonds, law, cell_area, notes)``.  ``origin``: a
+    lattice point (lattices only; default the region's lower-left corner).
 
     A square lattice in an axis-aligned rectangle takes the radius nearest the one asked
     for at which whole columns fill the width (``2 r n = W``, with a note): otherwise a
@@ -179,9 +180,9 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
                     notes.append(f"{label}.packing.radius: {radius:g} m adjusted to {fit:.6g} m "
                                  f"so that {n} columns fill the {x1 - x0:g} m width")
                     radius = fit
-            pk = square_lattice(region, radius)
+            pk = square_lattice(region, radius, origin=origin)
         elif pk_spec.kind == "hexagonal":
-            pk = hexagonal_lattice(region, float(pk_spec.radius))
+            pk = hexagonal_lattice(region, float(pk_spec.radius), origin=origin)
         else:
             pk = random_packing(region, float(pk_spec.r_min), float(pk_spec.r_max),
                                 seed=pk_spec.seed)

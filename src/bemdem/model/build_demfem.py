@@ -22,7 +22,13 @@ from bemdem.dem.packing import Packing, Region2D, axis_rectangle, mean_coordinat
 from bemdem.dem.simulation import Damping
 from bemdem.dem.state import Discs
 from bemdem.demfem import Bridging, DemFemSystem, weighted_system
-from bemdem.demfem.insitu import Excavation, excavate, prestrain_bonds, strain_of
+from bemdem.demfem.insitu import (
+    Excavation,
+    excavate,
+    prestrain_bonds,
+    strain_of,
+    wall_offset,
+)
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import (
@@ -279,14 +285,15 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
     if np.any(fem_region.contains(ring, margin=1e-9 * scale)):
         raise ModelError(f"{label}.excavation reaches into the FEM zone: the opening's wall "
                          "must be made of discs only")
+    offset = wall_offset(pk.positions, bonds, opening, 2.0 * float(np.mean(pk.radii)))
     try:
         keep, kept, wall, support = excavate(pk.positions, pk.radii, bonds, opening, strain0,
-                                             weight=bridging.alpha)
+                                             weight=bridging.alpha, offset=offset)
     except ModelError as exc:
         raise ModelError(f"{label}.excavation: {exc}") from None
     ex = spec.excavation
     exc = Excavation(opening, ex.name, wall, support, int(np.count_nonzero(~keep)),
-                     [float(s) for s in ex.stages])
+                     [float(s) for s in ex.stages], offset)
     return replace(pk, positions=pk.positions[keep], radii=pk.radii[keep]), kept, exc
 
 
@@ -405,8 +412,15 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
                          "density")
     t = float(model.thickness)
     dem_region, dem_edge_geo = region_edges(spec.dem.region, f"{label}.dem.region")
+    origin = None
+    if spec.excavation is not None:
+        # a lattice point at the opening's centre: the discs then have the opening's
+        # symmetries (crown and invert, the two springlines see the same wall)
+        origin = tuple(_opening(spec, label).outer.mean(axis=0)) \
+            if spec.excavation.circle is None else tuple(spec.excavation.circle.center)
     pk, cal, bonds, law, cell, pk_notes = pack_and_bond(
-        model, spec.material, dem_region, spec.dem.packing, spec.dem.bonds, f"{label}.dem")
+        model, spec.material, dem_region, spec.dem.packing, spec.dem.bonds, f"{label}.dem",
+        origin=origin)
     aligned = _aligned_zone(spec, label, pk, dem_region, divisions)
     if aligned is not None:
         spec_fem, mesh, note = aligned
