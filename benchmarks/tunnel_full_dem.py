@@ -34,7 +34,7 @@ solution.  Two ways to model the rock mass around the opening are timed:
     2e5 steps).  The box is therefore pinned as the symmetry of the problem allows
     (``s_xy = 0``): ``u_y = 0`` at the edge discs nearest the x axis, ``u_x = 0`` at those
     nearest the y axis; their reactions are reported (``pin_reaction``, against the largest
-    edge load; not nil only because the lattice is not exactly symmetric about y = 0).  The
+    edge load: 0.2% for the 10a box at ratio 1e-7, up to 9% at 1e-5, short of equilibrium).  The
     mean displacement of the edge discs (``translation_um``) is still subtracted before the
     wall is measured (a rigid rotation about the centre has no radial component).
 
@@ -301,7 +301,7 @@ def box(size: float, p: dict, fixed: bool = False, ratio: float | None = None,
     return out
 
 
-def coupled(model, p: dict, out_dir: Path) -> dict:
+def coupled(model, p: dict, out_dir: Path, label: str = "coupled") -> dict:
     """Build and run the coupled model in process (as ``bemdem run`` does)."""
     from bemdem.coupled_run import build_partners, interface_divisions
     from bemdem.model.build import build_dems, build_regions
@@ -316,7 +316,7 @@ def coupled(model, p: dict, out_dir: Path) -> dict:
     seconds = time.perf_counter() - t0
     d, n = setup.system.sim.discs, setup.n_real
     steps = int(res["install"]["steps"]) + sum(int(s["steps"]) for s in res["stages"])
-    out = {"model": "coupled", "L/a": None, "particles": n, "steps": steps,
+    out = {"model": label, "L/a": None, "particles": n, "steps": steps,
            "seconds": seconds, "install_um": 1e6 * float(res["install"]["max_displacement"]),
            "fe_nodes": int(setup.mesh.nodes.shape[0]),
            "bem_elements": int(sum(reg.mesh.n_elements for reg in regions.values())),
@@ -398,14 +398,25 @@ def main(argv=None) -> None:
         if args.fixed:
             run(box, min(args.sizes), p, fixed=True, ratio=args.ratio)
     if not args.boxes_only:
-        with tempfile.TemporaryDirectory(prefix="tunnel_coupled_") as tmp:
-            run(coupled, model, p, Path(tmp))
+        # the boxes release the support in one go: so does the first coupled row
+        # (iterated to eq. 24, and with the BEM condensed into the explicit loop); the
+        # model's own stages follow
+        one = ["subdomains.{}.excavation.stages=[1.0, 0.0]".format(p["name"])]
+        variants = [("coupled", load_tunnel(args.model, [*args.overrides, *one])),
+                    ("condensed", load_tunnel(args.model, [*args.overrides, *one,
+                                                           "coupling.mode=condensed"])),
+                    ("coupled-staged", model)]
+        for label, m in variants:
+            with tempfile.TemporaryDirectory(prefix="tunnel_coupled_") as tmp:
+                run(coupled, m, p, Path(tmp), label)
     for row in rows:
         extra = {k: v for k, v in row.items() if k not in COLUMNS}
         print(f"  {row['model']} {row['L/a'] if row['L/a'] is not None else ''}: "
               + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
                           for k, v in extra.items()))
     cp = next((r for r in rows if r["model"] == "coupled"), None)
+    fast = min((r for r in rows if r["model"] in ("coupled", "condensed")),
+               key=lambda r: r["seconds"], default=None)
     boxes = [r for r in rows if r["model"] == "box"]
     if cp and boxes:
         good = [b for b in boxes if b["wall_error"] <= cp["wall_error"]]
@@ -417,11 +428,12 @@ def main(argv=None) -> None:
         else:
             print(f"no box reaches the coupled model's wall error {cp['wall_error']:.4f}")
         big = max(boxes, key=lambda r: r["L/a"])
-        verdict = "reaches" if cp["wall_error"] <= big["wall_error"] else "does not reach"
-        print(f"largest box L = {big['L/a']:g} a: wall error {big['wall_error']:.4f}, "
-              f"{big['seconds']:.1f} s; the coupled model {verdict} its accuracy "
-              f"({cp['wall_error']:.4f}) in {cp['seconds']:.1f} s, time ratio "
-              f"{big['seconds'] / cp['seconds']:.1f}")
+        for r in (cp, fast):
+            verdict = "reaches" if r["wall_error"] <= big["wall_error"] else "does not reach"
+            print(f"largest box L = {big['L/a']:g} a: wall error {big['wall_error']:.4f}, "
+                  f"{big['seconds']:.1f} s; {r['model']} {verdict} its accuracy "
+                  f"({r['wall_error']:.4f}) in {r['seconds']:.1f} s, time ratio "
+                  f"{big['seconds'] / r['seconds']:.1f}")
 
 
 if __name__ == "__main__":

@@ -80,8 +80,9 @@ def test_in_situ_state_stands_still_and_the_release_is_linear(full):
 
 def test_hydrostatic_coarse_far_field_and_wall(tmp_path):
     """K0 = 1, discs of a / 20: the far field (BEM, r = 6 a and 8 a) carries Kirsch's
-    u_r = p a^2 / (2 G r) within 1.5 % (measured 0.65 %; 6.2 % without the wall offset of
-    the cut, see bemdem.demfem.insitu.wall_offset), the wall points within 3 % (1.9 %)."""
+    u_r = p a^2 / (2 G r) within 2.5 % (measured 1.5 % for this placement of the lattice,
+    -0.5 to +1.5 % over four; +6.2 % with the plain cut, see
+    bemdem.demfem.insitu.wall_offset), the wall points within 3 %."""
     r, s, _ = _run(tmp_path, [*COARSE, "insitu_stress.sxx=-1.0e7"])
     assert r.exit_code == 0, r.output
     v = s["validation"]
@@ -90,7 +91,7 @@ def test_hydrostatic_coarse_far_field_and_wall(tmp_path):
         line = v["radial"][p]
         for rr, u, uk in zip(line["r"], line["u_r"], line["u_r_kirsch"], strict=True):
             if rr >= 12.0:
-                assert abs(u / uk - 1) < 0.015
+                assert abs(u / uk - 1) < 0.025
     assert v["r=1.5a"]["u_r_max_rel_error"] < 0.03
     assert v["r=1.5a"]["sigma_tt_max_rel_error"] < 0.02
 

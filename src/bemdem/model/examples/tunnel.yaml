@@ -4,8 +4,8 @@ description: >
   A tunnel of radius a = 2 m in plane strain, E = 10 GPa, nu = 0.2, under a vertical in-situ
   stress of 10 MPa and a horizontal one of 5 MPa (K0 = 0.5; compression negative). An infinite
   BEM region lies outside the interface circle r = 3a; inside it a DEM/FEM annulus: bonded
-  discs (hexagonal lattice, radius a/40) out to 2.2a, an FEM ring from 1.8a to 3a overlapping
-  them. The in-situ stress is installed in both (initial stresses, bond pre-strains), the discs
+  discs (hexagonal lattice, radius a/40) out to 2.2a, an FEM ring from 2a to 3a overlapping
+  them by four disc diameters. The in-situ stress is installed in both (initial stresses, bond pre-strains), the discs
   inside the opening are replaced by their action on the wall, which is released in stages
   from 100% to 0% support; at each stage the DEM/FEM is relaxed and iterated with the BEM
   until eq. 24 holds. Bonds unbreakable: the answer is Kirsch's. Set
@@ -28,7 +28,7 @@ subdomains:
     type: dem_fem
     material: rock
     fem:
-      boundary: {annulus: {center: [0.0, 0.0], inner: 3.6, outer: 6.0}, names: [fem_end, interface]}
+      boundary: {annulus: {center: [0.0, 0.0], inner: 4.0, outer: 6.0}, names: [fem_end, interface]}
       element: quad4
       size: 0.4
     dem:
