@@ -169,15 +169,19 @@ class FemModel:
     def add_initial_stress(self, sigma) -> None:
         """Add a uniform initial stress ``sigma`` = (xx, yy, xy), Pa, tension positive:
         the internal force becomes ``F_int = K u + f0`` with ``f0 = int B^T sigma_0 w t dA``
-        over the Gauss points (``w`` the bridging weight), and the element stresses
+        over the Gauss points (``w`` the bridging weight; formed as ``K u_0`` of the affine
+        field ``u_0 = eps_0 x``, ``eps_0 = D^-1 sigma_0``), and the element stresses
         ``sigma_0 + D B u`` (the initial-stress method, Zienkiewicz & Taylor 2000,
         section 2.4: the body stands in equilibrium under ``sigma_0`` when its boundary
         carries ``sigma_0 n``)."""
         sig = np.asarray(sigma, float).reshape(3)
-        B, detJ = _b_matrices(self.mesh, self._gauss())
-        fe = np.einsum("egki,k,eg->ei", B, sig, detJ * self.gauss_weight) * self.thickness
-        np.add.at(self.f0[:, 0], self.mesh.elements.ravel(), fe[:, 0::2].ravel())
-        np.add.at(self.f0[:, 1], self.mesh.elements.ravel(), fe[:, 1::2].ravel())
+        exx, eyy, gxy = np.linalg.solve(self.D, sig)
+        x = self.mesh.nodes
+        # K of the affine field eps_0 x: the same integral through whatever stiffness the
+        # zone has (its bridging weight, or any correction added to it)
+        u_aff = np.column_stack([exx * x[:, 0] + 0.5 * gxy * x[:, 1],
+                                 0.5 * gxy * x[:, 0] + eyy * x[:, 1]])
+        self.f0 += self.internal_forces(u_aff)
         self.sigma0 += sig
 
     def rebase(self) -> None:
