@@ -175,8 +175,16 @@ def run_stages(model, name: str, setup, partners: dict, ifaces: list, out_dir: P
                            force_residuals=[float(r) for r in result.force_residuals],
                            solves=dict(result.solves))
         except SolverError as err:
-            err.stages = records
-            raise
+            c = region.system.sim.bonds.counts()
+            new = SolverError(
+                f"stage {k} (support {s_k:g}): {err}. Bonds broken so far: "
+                f"{c['broken_tension']} in tension, {c['broken_shear']} in shear; a "
+                "progressive failure (a collapsing opening) finds no equilibrium. The "
+                f"{len(records)} stage(s) completed are saved and can be resumed "
+                "(bemdem run --resume DIR), e.g. with a larger quasi_static.max_steps")
+            new.stages = records
+            new.result = getattr(err, "result", None)
+            raise new from None
         rec["seconds"] = time.perf_counter() - t0
         rec["steps"] = region.system.steps - steps0
         rec["bonds"] = region.system.sim.bonds.counts()
@@ -236,6 +244,17 @@ def save_state(folder: Path, model, partners: dict, out: dict, initial) -> None:
     (folder / "stages.json").write_text(json.dumps(meta, indent=1, default=float))
 
 
+def _physics(dump: dict) -> dict:
+    """A model's dump less what a resumed run may change: the outputs and step limits."""
+    d = json.loads(json.dumps(dump))
+    d.pop("output", None)
+    d.get("coupling", {}).pop("max_iterations", None)
+    for sub in d.get("subdomains", {}).values():
+        if isinstance(sub.get("quasi_static"), dict):
+            sub["quasi_static"].pop("max_steps", None)
+    return d
+
+
 def saved_model(folder: Path):
     """The model a staged run saved in ``folder`` (for ``bemdem run --resume DIR``)."""
     from bemdem.model.schema import Model
@@ -257,9 +276,11 @@ def load_state(folder: Path, model, partners: dict) -> dict:
         raise ModelError(f"--resume: no saved stage in {folder.parent} (expected "
                          f"{STATE_DIR}/state.npz and {STATE_DIR}/stages.json)")
     meta = json.loads(meta_path.read_text())
-    if meta["model"] != model.model_dump(mode="json"):
+    if _physics(meta["model"]) != _physics(model.model_dump(mode="json")):
         raise ModelError(f"--resume: the model differs from the one that ran in "
-                         f"{folder.parent}; resume with the same model file and --set options")
+                         f"{folder.parent}; resume with the same model file and --set options "
+                         "(only output, coupling.max_iterations and quasi_static.max_steps "
+                         "may change)")
     z = np.load(arr_path)
     for name, p in partners.items():
         if isinstance(p, BemPartner):

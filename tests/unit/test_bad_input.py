@@ -442,3 +442,38 @@ output:
 """
     result, _ = run(tmp_path, text)
     assert_clean_failure(result, "output.probes.0.points.0", "overlap", "'far'", "'plate'")
+
+
+# ------------------------------------------------------------------ staged excavation
+
+@pytest.mark.parametrize("sets,fragments", [
+    (["subdomains.near.excavation.circle.radius=4.6"],
+     ("excavation leaves the DEM region",)),
+    (["subdomains.near.excavation.circle.radius=4.2"],
+     ("excavation reaches into the FEM zone",)),
+    (["subdomains.far.boundary.0.circle.radius=5.0", "output.probes=[]"],
+     ("runs inside the FEM zone", "interface")),
+    (["subdomains.near.excavation.stages=[1.0, 0.5, 0.2]"],
+     ("must end at zero support", "full: false")),
+    (["subdomains.near.excavation.stages=[1.0, 0.5, 0.7, 0.0]"],
+     ("must decrease",)),
+    (["subdomains.near.excavation.stages=[1.0, 1.5, 0.0]"],
+     ("[0, 1]",)),
+    (["insitu_stress.sxx=0", "insitu_stress.syy=0"],
+     ("no insitu_stress", "release nothing")),
+    (["subdomains.far.region=finite"],
+     ("not coupled to an infinite BEM region", "without bounds")),
+    (["subdomains.near.excavation.polygon=[[0,0],[1,0],[0,1]]"],
+     ("exactly one of `circle` and `polygon`",)),
+])
+def test_bad_excavation_is_rejected(tmp_path, sets, fragments):
+    args = ["tunnel"]
+    for item in sets:
+        args += ["--set", item]
+    result, _ = run(tmp_path, None, *args)
+    assert_clean_failure(result, *fragments)
+
+
+def test_resume_without_a_saved_state(tmp_path):
+    result = CliRunner().invoke(app, ["run", "--resume", str(tmp_path), "--quiet"])
+    assert_clean_failure(result, "no saved stage there")
