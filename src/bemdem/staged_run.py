@@ -160,7 +160,14 @@ def run_stages(model, name: str, setup, partners: dict, ifaces: list, out_dir: P
         steps0 = region.system.steps
         rec = {"stage": k, "support": s_k}
         try:
-            if condensed:
+            if k == 0 and s_k == 1.0:
+                # nothing released yet: the installed state is this stage's equilibrium (the
+                # DEM/FEM relaxed with its interface at zero induced displacement, where the
+                # BEM's F0 balances it); iterating it would chase the relaxation's residue,
+                # eq. 24 being relative to a displacement near zero (15 to 43 iterations
+                # for an induced displacement of 1e-3 of the final one, measured)
+                rec.update(converged=True, iterations=0, installed=True)
+            elif condensed:
                 res = _solve_condensed(partners, nb)
                 rec.update(converged=res["converged"], iterations=1,
                            unbalanced_ratio=res["unbalanced_ratio"])

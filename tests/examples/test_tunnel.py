@@ -117,7 +117,7 @@ def test_condensed_mode_matches_iterative(tmp_path):
     r, co, _ = _run(tmp_path, [*COARSE, "coupling.mode=condensed"], name="co")
     assert r.exit_code == 0, r.output
     assert co["converged"] is True
-    assert co["excavation"]["iterations_per_stage"] == [1] * 5
+    assert co["excavation"]["iterations_per_stage"] == [0] + [1] * 4
     a, b = _grc(it), _grc(co)
     assert np.abs(a[:, 1] - b[:, 1]).max() < 2e-3 * np.abs(a[:, 1]).max()
 
