@@ -222,7 +222,7 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
     """Install, run the stages (recording each), and evaluate; fills ``summary``."""
     from bemdem.dem.output import write_bonds_vtk, write_particles_vtk
     from bemdem.demfem_run import demfem_probes, write_fem_vtk
-    from bemdem.output import write_probes_csv
+    from bemdem.output import write_boundary_vtk, write_probes_csv
 
     name = excavated(dems)
     setup = dems[name]
@@ -250,6 +250,12 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
                                              sim).name)
             files.append(write_bonds_vtk(out_dir / f"{name}_bonds_{tag}.vtu", sim).name)
             files.append(write_fem_vtk(out_dir / f"{name}_fem_{tag}.vtu", setup).name)
+            for bname, p in partners.items():
+                if hasattr(p, "solution"):  # a BEM region: its boundary at this stage
+                    sol = p.solution()
+                    files.append(write_boundary_vtk(
+                        out_dir / f"{bname}_boundary_{tag}.vtu", p.region.mesh, sol.u,
+                        p.region.total_traction(sol)).name)
         if probes and np.any(mine):
             sel = np.flatnonzero(mine)
             u = np.full((len(probes), 2), np.nan)

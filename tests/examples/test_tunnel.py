@@ -173,3 +173,19 @@ def test_brittle_bonds_crack_at_the_springline_and_reproducibly(tmp_path):
     _, s2, _ = _run(tmp_path, [*COARSE, *BRITTLE], name="b2")
     assert s2["excavation"]["damage"]["bonds"] == d["bonds"]
     assert np.array_equal(_grc(s2), _grc(s))
+
+
+def test_every_part_is_written_per_stage_and_opens(tmp_path):
+    import meshio
+
+    r, s, out = _run(tmp_path, ["subdomains.near.dem.packing.radius=0.1",
+                                "subdomains.near.excavation.stages=[1.0, 0.0]"])
+    assert r.exit_code == 0, r.output
+    for k in (0, 1):
+        for part in ("far_boundary", "near_particles", "near_bonds", "near_fem"):
+            m = meshio.read(out / f"{part}_stage{k}.vtu")
+            assert len(m.points) > 0
+        assert (out / f"probes_stage{k}.csv").is_file()
+    for f in ("ground_reaction.png", "wall.png", "radial.png", "damage.png",
+              "displacement.png"):
+        assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
