@@ -189,3 +189,18 @@ def test_every_part_is_written_per_stage_and_opens(tmp_path):
     for f in ("ground_reaction.png", "wall.png", "radial.png", "damage.png",
               "displacement.png"):
         assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
+
+
+def test_horseshoe_opening_is_excavated(tmp_path):
+    """A polygonal opening: excavated and released like a circle (no Kirsch check); the
+    wall converges inwards, most at the flat invert, monotonically with the release."""
+    horseshoe = ("subdomains.near.excavation={polygon: [[-2,-1.5],[2,-1.5],[2,0.5],[1.4,1.6],"
+                 "[0,2],[-1.4,1.6],[-2,0.5]], stages: [1.0, 0.5, 0.0]}")
+    r, s, out = _run(tmp_path, [*COARSE, horseshoe, "output.figures=true"])
+    assert r.exit_code == 0, r.output
+    assert s["converged"] is True and "validation" not in s
+    g = np.array([[row[p] for p in ("crown", "invert", "springline_left")]
+                  for row in s["excavation"]["grc"]])
+    assert np.all(np.diff(g, axis=0) < 0)  # inwards, more at each stage
+    assert abs(g[-1, 1]) > abs(g[-1, 0])  # the flat invert moves most
+    assert (out / "ground_reaction.png").is_file() and not (out / "wall.png").exists()

@@ -183,6 +183,12 @@ def check_model(model: Model) -> list[str]:
         if hasattr(setup, "mesh"):
             notes.append(f"subdomain '{name}': FEM zone of {len(setup.mesh.elements)} "
                          f"{setup.mesh.kind} elements, {len(setup.system.tied)} discs tied")
+            ex = getattr(setup, "excavation", None)
+            if ex is not None:
+                notes.append(
+                    f"subdomain '{name}': excavation '{ex.name}': {ex.removed} discs removed "
+                    f"(cut {ex.offset:.3g} m inside the opening), {len(ex.wall)} wall discs "
+                    f"carry the support, released in stages {ex.stages}")
         notes.append(
             f"subdomain '{name}': {setup.sim.discs.n} discs, {setup.sim.bonds.n} bonds, "
             f"dt = {setup.sim.dt:.3g} s (critical {setup.sim.dt_crit:.3g} s), "
