@@ -159,7 +159,8 @@ def run(
         target = out_dir if out_dir is not None else Path("bemdem-out") / m.name
     from bemdem.runner import run_model
 
-    summary = run_model(m, out_dir=target, quiet=quiet, resume=resume is not None)
+    extra = {"resume": True} if resume is not None else {}
+    summary = run_model(m, out_dir=target, quiet=quiet, **extra)
     if not isinstance(summary, dict):
         summary = {}
     status = summary.get("status", "ok")
