@@ -48,21 +48,40 @@ def full(tmp_path_factory):
     return _run(tmp_path_factory.mktemp("tunnel"), ["output.vtk=false"])
 
 
+def _meets_kirsch(s, aim=0.02):
+    """Issue 6's acceptance: 5% everywhere (wall, r = 1.5 a, near the wall), the final
+    wall displacement within 2% of the elastic ground reaction's end point; and the aim,
+    ``aim`` everywhere (measured at a / 50: 1.6 to 1.9% (K0 = 0.5), 2.1% (K0 = 1))."""
+    v = s["validation"]
+    assert v["wall"]["u_r_max_rel_error"] < min(0.05, aim)
+    for ring in ("r=1.5a", "near_wall"):
+        assert v[ring]["u_r_max_rel_error"] < min(0.05, aim)
+        assert v[ring]["sigma_tt_max_rel_error"] < 0.05
+        assert v[ring]["sigma_tt_max_rel_error"] < aim + 0.005
+    for p in ("crown", "invert", "springline_left", "springline_right"):
+        assert abs(v["wall"][p]["error_of_max"]) < 0.02
+    assert v["wall"]["u_r_mean_rel_error"] < 0.02
+
+
 def test_full_example_meets_kirsch(full):
     r, s, out = full
     assert r.exit_code == 0, r.output
     assert s["converged"] is True
-    v = s["validation"]
-    assert v["wall"]["u_r_max_rel_error"] < 0.05
-    for ring in ("r=1.5a", "near_wall"):
-        assert v[ring]["u_r_max_rel_error"] < 0.05
-        assert v[ring]["sigma_tt_max_rel_error"] < 0.05
-    # the final wall displacement against the elastic ground reaction curve's end point
-    for p in ("crown", "invert", "springline_left", "springline_right"):
-        assert abs(v["wall"][p]["error_of_max"]) < 0.02
+    _meets_kirsch(s)
     for f in ("ground_reaction.csv", "damage_extent.csv", "probes.csv", "probes_stage0.csv",
               "probes_stage4.csv", "state/state.npz"):
         assert (out / f).is_file(), f
+
+
+def test_full_example_hydrostatic_meets_kirsch(tmp_path):
+    r, s, _ = _run(tmp_path, ["output.vtk=false", "output.figures=false",
+                              "insitu_stress.sxx=-1.0e7"])
+    assert r.exit_code == 0, r.output
+    _meets_kirsch(s)
+    w = s["validation"]["wall"]
+    # K0 = 1: one ground reaction curve for the whole wall, within 2% at every named point
+    for p in ("crown", "invert", "springline_left", "springline_right"):
+        assert abs(w[p]["rel_error"]) < 0.02
 
 
 def test_in_situ_state_stands_still_and_the_release_is_linear(full):

@@ -4,7 +4,7 @@ description: >
   A tunnel of radius a = 2 m in plane strain, E = 10 GPa, nu = 0.2, under a vertical in-situ
   stress of 10 MPa and a horizontal one of 5 MPa (K0 = 0.5; compression negative). An infinite
   BEM region lies outside the interface circle r = 3a; inside it a DEM/FEM annulus: bonded
-  discs (hexagonal lattice, radius a/40) out to 2.2a, an FEM ring from 2a to 3a overlapping
+  discs (hexagonal lattice, radius a/50) out to 2.2a, an FEM ring from 2a to 3a overlapping
   them by four disc diameters. The in-situ stress is installed in both (initial stresses, bond pre-strains), the discs
   inside the opening are replaced by their action on the wall, which is released in stages
   from 100% to 0% support; at each stage the DEM/FEM is relaxed and iterated with the BEM
@@ -33,7 +33,7 @@ subdomains:
       size: 0.4
     dem:
       region: {annulus: {center: [0.0, 0.0], inner: 0.0, outer: 4.4}, names: [centre, dem_end]}
-      packing: {kind: hexagonal, radius: 0.05}
+      packing: {kind: hexagonal, radius: 0.04}
       bonds: {kn: auto, kt: auto, tensile_strength: null, shear_strength: null, friction: 0.5}
       damping: {kind: local, coefficient: 0.7}
     overlap: {weighting: linear, constraint: lagrange}
