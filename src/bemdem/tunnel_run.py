@@ -43,6 +43,15 @@ def _center(setup) -> np.ndarray:
     return reg.outer.mean(axis=0)
 
 
+def _window(setup) -> float:
+    """Half-width (degrees) of the arc a named wall point averages over: two disc
+    diameters of the wall's mean radius, at least 3 degrees."""
+    x = setup.sim.discs.x0[setup.excavation.wall]
+    rho, _ = polar(x, _center(setup))
+    r = float(np.mean(setup.sim.discs.radius[setup.excavation.wall]))
+    return max(3.0, float(np.degrees(4 * r / rho.mean())))
+
+
 def wall_record(setup) -> dict:
     """Radial wall displacement at the named points (mean over the wall discs within a
     window of two disc diameters of arc, at least 3 degrees)."""
@@ -50,12 +59,10 @@ def wall_record(setup) -> dict:
     x = sim.discs.x0[exc.wall]
     u = sim.discs.u[exc.wall]
     c = _center(setup)
-    rho, _ = polar(x, c)
-    win = max(3.0, float(np.degrees(4 * np.mean(sim.discs.radius[exc.wall]) / rho.mean())))
     ur = wall_displacements(x, u, c)
     out = {}
-    for (name, ang), sel in zip(POINTS.items(), points_at_angles(x, c, POINTS.values(), win),
-                                strict=True):
+    for (name, ang), sel in zip(POINTS.items(), points_at_angles(x, c, POINTS.values(),
+                                                                 _window(setup)), strict=True):
         out[name] = float(ur[sel].mean())
         out[f"{name}_angle"] = ang
     return out
@@ -180,13 +187,11 @@ def validation(setup, model, partners: dict | None = None) -> dict:
     out = {"kind": "kirsch", "radius": a, "wall": {
         "points": int(len(x)), "u_r_max_rel_error": float(np.abs(ur - urk).max() / scale),
         "u_r_mean_rel_error": float(np.abs(ur - urk).mean() / scale)}}
-    rec = wall_record(setup)
-    win = max(3.0, float(np.degrees(4 * np.mean(sim.discs.radius[exc.wall]) / a)))
-    for (name, _), sel in zip(POINTS.items(), points_at_angles(x, c, POINTS.values(), win),
-                              strict=True):
-        k = float(urk[sel].mean())
-        out["wall"][name] = {"u_r": rec[name], "kirsch": k, "rel_error": (rec[name] - k) / k,
-                             "error_of_max": (rec[name] - k) / scale}
+    for (name, _), sel in zip(POINTS.items(), points_at_angles(x, c, POINTS.values(),
+                                                               _window(setup)), strict=True):
+        m, k = float(ur[sel].mean()), float(urk[sel].mean())
+        out["wall"][name] = {"u_r": m, "kirsch": k, "rel_error": (m - k) / k,
+                             "error_of_max": (m - k) / scale}
     rd = float(np.mean(sim.discs.radius[:setup.n_real]))
     rm0 = model.output.measure_radius
     rm0 = 6.0 * rd if rm0 is None else float(rm0)
