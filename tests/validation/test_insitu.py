@@ -177,3 +177,21 @@ def test_rebase_of_a_demfem_system_zeroes_displacements():
     moved = rebase(SimpleNamespace(sim=sim, fem=fem))
     assert moved == pytest.approx(2e-6)
     assert np.abs(discs.u).max() == 0.0 and np.allclose(discs.x0, x_before)
+
+
+def test_no_disc_is_left_hanging_by_one_bond():
+    """A random packing's cut wall: every remaining disc keeps at least two bonds (a disc on
+    one bond is a hinge the support would swing), and the support still sums to zero."""
+    from bemdem.dem.packing import random_packing
+
+    region = Region2D(np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]))
+    pk = random_packing(region, 0.03, 0.05, seed=2)
+    bonds = Bonds.from_packing(pk.positions, pk.radii, 1e9, 3e8, 0.05 * 0.03)
+    eps = strain_of((-5e6, -1e7, 0.0), Elastic(1e10, 0.2, "strain"))
+    edge = np.abs(pk.positions).max(axis=1) > 0.9  # the block's own edge: never removed
+    keep, kept, wall, support = excavate(pk.positions, pk.radii, bonds,
+                                         Region2D.annulus((0.0, 0.0), 0.0, 0.4), eps,
+                                         keep=edge)
+    n_b = np.bincount(np.concatenate([kept.i, kept.j]), minlength=int(keep.sum()))
+    assert n_b[~edge[keep]].min() >= 2
+    assert np.abs(support.sum(axis=0)).max() < 1e-9 * np.abs(support).max()

@@ -160,10 +160,13 @@ def wall_offset(positions, bonds: Bonds, opening: Region2D, spacing: float) -> f
 
 
 def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
-             weight=None, offset: float = 0.0) -> tuple[np.ndarray, Bonds, np.ndarray,
-                                                        np.ndarray]:
+             weight=None, offset: float = 0.0, keep: np.ndarray | None = None
+             ) -> tuple[np.ndarray, Bonds, np.ndarray, np.ndarray]:
     """Remove the discs whose centres lie in ``opening`` deeper than ``offset`` (m, see
-    :func:`wall_offset`).
+    :func:`wall_offset`), and then every disc left hanging by fewer than two bonds (a
+    random packing's wall has such discs: held by one bond, a hinge, one swung 7 cm under
+    the support while the rest moved 0.2 mm), again until none is; ``keep`` [n] bool marks
+    discs never removed that way (tied to the FEM zone, say).
 
     Returns ``(keep [n] bool, bonds of the kept discs renumbered, wall [k] new ids,
     support [k, 2])``: the support is the sum, on each wall disc, of the affine
@@ -181,6 +184,14 @@ def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
     if not np.any(inside):
         raise ModelError("the excavation holds no disc centre: it lies outside the discs or "
                          "is smaller than one disc")
+    held = np.zeros(len(pos), bool) if keep is None else np.asarray(keep, bool)
+    while True:
+        both = ~inside[bonds.i] & ~inside[bonds.j]
+        n_b = np.bincount(np.concatenate([bonds.i[both], bonds.j[both]]), minlength=len(pos))
+        loose = ~inside & ~held & (n_b < 2)
+        if not np.any(loose):
+            break
+        inside |= loose
     if np.all(inside):
         raise ModelError("the excavation takes every disc of the DEM region")
     keep = ~inside
@@ -195,6 +206,11 @@ def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
     wall_u, inv = np.unique(wall_old, return_inverse=True)
     support = np.zeros((len(wall_u), 2))
     np.add.at(support, inv, f_on_wall)
+    # on a lattice the removed discs were each in balance and the support sums to zero; in
+    # a random packing the affine pre-strain leaves them a net imbalance (1.4% of the
+    # support's largest force measured), which would load the rock mass as a whole: it is
+    # shared out evenly over the wall
+    support -= support.mean(axis=0)
     kept = bonds.subset(~inside[bonds.i] & ~inside[bonds.j], index)
     return keep, kept, index[wall_u], support
 

@@ -288,7 +288,8 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
     offset = wall_offset(pk.positions, bonds, opening, 2.0 * float(np.mean(pk.radii)))
     try:
         keep, kept, wall, support = excavate(pk.positions, pk.radii, bonds, opening, strain0,
-                                             weight=bridging.alpha, offset=offset)
+                                             weight=bridging.alpha, offset=offset,
+                                             keep=bridging.in_fem(pk.positions))
     except ModelError as exc:
         raise ModelError(f"{label}.excavation: {exc}") from None
     ex = spec.excavation
