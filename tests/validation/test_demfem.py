@@ -148,7 +148,9 @@ def test_square_column_has_the_compliance_of_the_homogeneous_column(r, size):
 
 @pytest.mark.xfail(strict=True, reason="elements finer than the particle spacing: the FE "
                    "nodes between tied discs are held only by the FEM's weight 1 - alpha; "
-                   "the column reads 4% too compliant (r = 0.025, size 0.025)")
+                   "no consistent bridging weights are found for this mesh (the correction's "
+                   "Gauss-Newton does not converge, so the midpoint weights are kept) and the "
+                   "column reads 1.9% too compliant (r = 0.025, size 0.025; measured 1.86%)")
 def test_square_column_with_elements_finer_than_the_discs():
     """The same column with elements half the particle spacing (r = 0.025, size 0.025):
     the physics (the homogeneous column's p H / E) does not depend on the mesh."""
@@ -219,12 +221,16 @@ def hex_segment(setup, nu: float):
     return row_mean(setup, y_a) - top_displacement(setup), reference
 
 
-@pytest.mark.xfail(strict=True, reason="ghost forces of the bridging domain: alternate rows "
-                   "of a hexagonal lattice sit at element centres and on element edges, so no "
-                   "structured mesh puts every disc where the 2 x 2 Gauss rule is symmetric "
-                   "(as the builder does for a square lattice); with the element rows on the "
-                   "disc rows the coupled segment reads 0.7% (nu = 0) and 1.0% (nu = 0.2) too "
-                   "compliant; see test_hexagonal_overlap_error_falls_with_the_particle_size")
+@pytest.mark.xfail(strict=True, reason="not the affine ghost forces any more: with the "
+                   "consistent weights (uniform strains pass the overlap exactly, see the "
+                   "patch tests) the coupled segment still reads 0.62% (nu = 0) and 0.98% "
+                   "(nu = 0.2) too compliant (0.68% and 1.03% with the midpoint weights); at "
+                   "nu = 0 the discs' part below the FEM zone is 1.2% more compliant than the "
+                   "lattice's modulus, worst in the row pair across the FEM zone's end, and "
+                   "the FEM-only part 0.3% stiffer (the overlap itself within 0.1%); the "
+                   "cause is not settled (a suspect: the lattice, 19/20 of E' over the width, "
+                   "and the FEM strain differently under one stress and the tie makes them "
+                   "meet); see test_hexagonal_overlap_error_falls_with_the_particle_size")
 @pytest.mark.parametrize("nu", [0.0, 0.2])
 def test_hexagonal_column_has_the_compliance_of_its_parts(nu):
     """Hexagonal lattice (nu = 0 and 0.2, plane strain): the coupled column's shortening
@@ -356,17 +362,55 @@ def test_patch_test_aligned_overlap_lagrange_is_exact():
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
 
 
-@pytest.mark.xfail(strict=True, reason="ghost forces: with the overlap inclined to the "
-                   "lattice the weighted DEM's load transfer at the tied discs does not "
-                   "match the weighted FEM's at the nodes; errors 2e-3 (discs) and 3e-2 "
-                   "(square) or 5e-3 (hexagonal) (nodes) of max |u|")
 @pytest.mark.parametrize("packing", ["square", "hexagonal"])
 def test_patch_test_inclined_overlap_lagrange_is_exact(packing):
     """The same block rotated by 30 degrees (the lattice stays on the axes, so the strip
-    cuts it obliquely): uniform strain in, uniform strain out, to 1e-6 of max |u|."""
+    cuts it obliquely): uniform strain in, uniform strain out, to 1e-6 of max |u|.
+    (With the midpoint weights alone the errors were 2e-3 at the discs and 3e-2 (square)
+    or 5e-3 (hexagonal) at the nodes: the bridging domain's ghost forces; measured with
+    the consistent weights: 1.3e-7 and 3.6e-7.)"""
     setup = patch_block(30.0, packing=packing)
     err_p, err_n, _ = run_patch(setup)
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
+
+
+@pytest.mark.parametrize("deg, packing", [(17.0, "square"), (-40.0, "hexagonal")])
+def test_patch_test_other_orientations(deg, packing):
+    """Whatever the angle at which the overlap cuts the lattice, the weights are made
+    consistent (the weighted bonds' and the weighted FEM's shares of a uniform stress
+    cancel at every interior node and disc) and a uniform strain passes unchanged, to
+    1e-6 of max |u|."""
+    setup = patch_block(deg, packing=packing)
+    assert any(n.startswith("overlap: bridging weights made consistent")
+               for n in setup.system.notes), setup.system.notes
+    err_p, err_n, _ = run_patch(setup)
+    assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
+
+
+def test_consistent_weights_keep_the_system_elastic_and_conservative():
+    """The corrections are elastic (a symmetric stiffness, bond weights positive): the
+    inclined block, free and undamped, keeps its energy within 1% over 4000 steps and its
+    momentum to round-off, like the aligned one (section 4)."""
+    setup = patch_block(30.0, packing="hexagonal", damping="none")
+    system = setup.system
+    assert system.fem.alpha == 0.0
+    assert np.all(system.bond_alpha > 0)
+    d, fem = system.sim.discs, system.fem
+    rng = np.random.default_rng(3)
+    fem.v[:] = rng.normal(0.0, 1.0, fem.v.shape) * 1e-3 + [0.2, -0.1]
+    d.v[system.tied] = system.N @ fem.v
+    d.v[np.setdiff1d(np.arange(setup.n_real), system.tied)] = [0.2, -0.1]
+    d.v[setup.n_real:] = 0.0
+    p0 = system.momentum().copy()
+    system.step(1)
+    e0 = system.total_energy()
+    energy, momentum = [], []
+    for _ in range(40):
+        system.step(100)
+        energy.append(system.total_energy())
+        momentum.append(system.momentum().copy())
+    assert np.abs(np.array(energy) / e0 - 1).max() < 0.01
+    assert np.abs(np.array(momentum) - p0).max() < 1e-10 * np.abs(p0).max()
 
 
 def test_patch_test_inclined_overlap_lagrange_keeps_the_tie():

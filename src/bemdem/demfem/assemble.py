@@ -7,11 +7,11 @@ import numpy as np
 from bemdem.dem.bonds import Bonds, ContactLaw
 from bemdem.dem.simulation import Damping, Simulation
 from bemdem.dem.state import Discs
-from bemdem.demfem.overlap import Bridging, tie_operator
+from bemdem.demfem.overlap import Bridging, affine_consistency, tie_operator
 from bemdem.demfem.system import DemFemSystem
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
-from bemdem.fem.explicit import FemModel
+from bemdem.fem.explicit import FemModel, d_matrix
 from bemdem.fem.mesh import FemMesh
 
 __all__ = ["weighted_system"]
@@ -21,7 +21,8 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
                     mesh: FemMesh, material: Elastic, density: float, bridging: Bridging,
                     constraint: str = "penalty", penalty: float = 1.0,
                     dt: float | None = None, safety: float = 0.8,
-                    untied: np.ndarray | None = None) -> DemFemSystem:
+                    untied: np.ndarray | None = None, consistent: bool = True
+                    ) -> DemFemSystem:
     """Weight the two models by the bridging weights and tie them.
 
     Particle masses and inertias are multiplied by ``alpha`` at their centres, bond
@@ -29,6 +30,12 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     and masses by ``1 - alpha`` (Xiao & Belytschko 2004).  Particles whose centre lies in
     the FEM zone are tied to it (except those flagged ``untied``, e.g. fixed anchors).
     The FEM zone takes the DEM's local damping.
+
+    A bond with an untied end keeps its full stiffness.  With ``consistent`` the weights
+    are then made consistent (:func:`bemdem.demfem.overlap.affine_consistency`): the bonds
+    between tied discs are reweighted and the FEM integrand corrected at its Gauss points
+    so that a uniform strain passes the overlap without ghost forces; when no stable
+    correction is found the weights stay as they are (the system's notes say which).
     """
     x = discs.x0
     a_p = bridging.alpha(x)
@@ -38,12 +45,6 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
                          "(its centre is at the end of the DEM region inside the FEM zone)")
     discs.mass = discs.mass * a_p
     discs.inertia = discs.inertia * a_p
-    a_b = np.ones(bonds.n)
-    if bonds.n:
-        mid = 0.5 * (x[bonds.i] + x[bonds.j])
-        a_b = bridging.alpha(mid)
-        bonds.kn = np.ascontiguousarray(bonds.kn * a_b)
-        bonds.kt = np.ascontiguousarray(bonds.kt * a_b)
     tie_me = bridging.in_fem(x)
     if untied is not None:
         tie_me &= ~untied
@@ -53,8 +54,31 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
                          "FEM zone; widen the overlap to a few particle diameters")
     tie = tie_operator(mesh, x[tied])
     local = damping.coefficient if damping.kind == "local" else 0.0
-    fem = FemModel(mesh, material, density, discs.thickness, damping=local,
-                   weight=bridging.fem_weight)
+    fem_kw = dict(damping=local, weight=bridging.fem_weight)
+    notes = []
+    a_b = np.ones(bonds.n)
+    if bonds.n:
+        mid = 0.5 * (x[bonds.i] + x[bonds.j])
+        a_b = bridging.alpha(mid)
+        if bridging.kind != "none":
+            # a bond with an untied end keeps its full stiffness: the untied discs, all of
+            # whose bonds then have weight 1, balance under a uniform strain by themselves
+            a_b[~tie_me[bonds.i] | ~tie_me[bonds.j]] = 1.0
+        if consistent and bridging.kind != "none":
+            probe = FemModel(mesh, material, density, discs.thickness, weight=bridging.fem_weight)
+            c = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt,
+                                   a_b, tied, tie, mesh, d_matrix(material),
+                                   discs.thickness, probe.gauss_weight,
+                                   lambda p: bridging.dem.contains(p, margin=bridging._tol))
+            notes.append(c.note)
+            if c.applied:
+                a_b = c.bond_alpha
+                fem_kw["extra_d"] = c.extra_d
+        bonds.kn = np.ascontiguousarray(bonds.kn * a_b)
+        bonds.kt = np.ascontiguousarray(bonds.kt * a_b)
+    fem = FemModel(mesh, material, density, discs.thickness, **fem_kw)
     sim = Simulation(discs, bonds, law, damping, skin=0.1 * float(np.mean(discs.radius)))
-    return DemFemSystem(sim, fem, tie, tied, a_p[tied], constraint, penalty, dt, safety,
-                        bond_alpha=a_b)
+    system = DemFemSystem(sim, fem, tie, tied, a_p[tied], constraint, penalty, dt, safety,
+                          bond_alpha=a_b)
+    system.notes += notes
+    return system

@@ -21,6 +21,13 @@ g_s)`` over the end's sample points ``s``, ``g_s`` the gap from ``s`` to the nea
 surface; without it the sliver between the last discs and the region's end would carry
 only the FEM's share ``1 - alpha`` of the stiffness (a column with a gap of 1.5 radii over
 an overlap of 5 diameters read 2.8% too compliant in the FEM zone).
+
+Where alpha varies the weighted bonds do not balance disc by disc under a uniform strain,
+and through the tie their unbalance reaches the FE nodes as a quadrature, over the bonds,
+of ``int alpha sigma grad N_I`` that the FEM's Gauss quadrature of ``int (1 - alpha) sigma
+grad N_I`` does not cancel (the bridging domain's ghost forces).
+:func:`affine_consistency` removes them: bond weights and a Gauss-point correction of the
+FEM stiffness such that every affine field is an equilibrium of the coupled system.
 """
 
 from __future__ import annotations
@@ -29,13 +36,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
 from scipy.spatial import cKDTree
 
 from bemdem.dem.packing import Region2D
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import FemMesh
 
-__all__ = ["Bridging", "natural_coordinates", "shape_functions", "tie_operator"]
+__all__ = ["Bridging", "Consistency", "affine_consistency", "natural_coordinates",
+           "shape_functions", "tie_operator"]
 
 
 def _boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
@@ -251,3 +260,322 @@ def tie_operator(mesh: FemMesh, points) -> sp.csr_matrix:
     rows = np.repeat(np.arange(m), nen)
     return sp.csr_matrix((N.ravel(), (rows, mesh.elements[elem].ravel())),
                          shape=(m, mesh.nodes.shape[0]))
+
+
+# --------------------------------------------------------------------------- consistency
+
+_STRAINS = np.eye(3)  # unit Voigt strains (eps_xx, eps_yy, gamma_xy)
+_SYM = np.array([np.outer(np.eye(3)[a], np.eye(3)[b]) + np.outer(np.eye(3)[b], np.eye(3)[a])
+                 for a in range(3) for b in range(a, 3)]) / np.array(
+                     [2.0 if a == b else 1.0 for a in range(3) for b in range(a, 3)])[:, None, None]
+
+
+@dataclass
+class Consistency:
+    """What :func:`affine_consistency` found.
+
+    Attributes
+    ----------
+    bond_alpha [b] : the bonds' weights (the DEM's share of each bond)
+    extra_d [e, g, 3, 3] : stiffness added to the FEM integrand at each Gauss point
+        (``K_e += sum_g B^T extra_d B det J t``), zero outside the overlap
+    residual_before, residual_after : largest unbalanced force (or moment / radius) of the
+        unit affine states at the balanced rows, relative to a bond's force at unit strain
+    applied : False when the correction was not applied (then a note says why)
+    note : what was done
+    """
+
+    bond_alpha: np.ndarray
+    extra_d: np.ndarray | None
+    residual_before: float
+    residual_after: float
+    applied: bool
+    note: str
+
+
+def _bond_operators(x0, radius, bi, bj, n):
+    """Linear bond kinematics: normal and tangential relative displacements [b, 3n] of the
+    particles' (u_x, u_y, theta), ``dn = n.(u_j - u_i)``, ``dt = t.(u_j - u_i) - l_i th_i
+    - l_j th_j`` (the same springs as the DEM kernels, at the reference positions)."""
+    dx = x0[bj] - x0[bi]
+    L = np.linalg.norm(dx, axis=1)
+    nv = dx / L[:, None]
+    tv = np.column_stack([-nv[:, 1], nv[:, 0]])
+    li = L * radius[bi] / (radius[bi] + radius[bj])
+    lj = L - li
+    nb = len(bi)
+    rows = np.repeat(np.arange(nb), 6)
+    cols = np.column_stack([3 * bi, 3 * bi + 1, 3 * bi + 2, 3 * bj, 3 * bj + 1,
+                            3 * bj + 2]).ravel()
+
+    def op(vi, vj, ti, tj):
+        vals = np.column_stack([vi[:, 0], vi[:, 1], ti, vj[:, 0], vj[:, 1], tj]).ravel()
+        return sp.csr_matrix((vals, (rows, cols)), shape=(nb, 3 * n))
+
+    zero = np.zeros(nb)
+    return op(-nv, nv, zero, zero), op(-tv, tv, -li, -lj), L
+
+
+def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
+                       bonds_j: np.ndarray, kn: np.ndarray, kt: np.ndarray,
+                       bond_alpha: np.ndarray, tied: np.ndarray, tie: sp.csr_matrix,
+                       mesh: FemMesh, D: np.ndarray, thickness: float,
+                       gauss_weight: np.ndarray, inside_dem, *, max_iter: int = 30
+                       ) -> Consistency:
+    """Make the weighted DEM and the weighted FEM balance node by node under every affine
+    displacement (the ghost forces of the bridging domain removed).
+
+    Under a uniform strain the alpha-weighted bonds do not balance disc by disc where alpha
+    varies; through the tie they reach the FE nodes as a quadrature, over the bonds, of
+    ``int alpha sigma grad N_I``, which the FEM's 2 x 2 Gauss quadrature of ``int (1 -
+    alpha) sigma grad N_I`` does not cancel.  Here the two shares are made to cancel
+    exactly for the three unit strains (so for every affine field: rigid motions are free
+    of force in both parts) by corrections that keep both parts elastic (symmetric):
+
+    - a symmetric stiffness ``dD_g`` added to the FEM integrand at every Gauss point of the
+      overlap's elements;
+    - the weights of the bonds between tied discs (those with an untied end keep weight 1,
+      so that the untied discs, all of whose bonds then have weight 1, stay balanced);
+    - the tied discs' rotations under the unit strains are unknowns too (a disc's moment
+      must balance; with its rotation free it balances at some rotation).
+
+    A symmetric FE stress alone cannot do it: it carries no net "reciprocal flux" (the
+    quantity sum_k int phi c_k . sigma_k n across the overlap, conserved by any symmetric
+    stress for fields phi varying only along the overlap), which the lattice's bonds across
+    the FEM zone's end fix discretely; bonds that straddle element boundaries can.
+
+    Balanced rows: the FE nodes of the overlap's elements and the moments of the tied discs,
+    except within one element of the union's outer boundary (there the residual of an
+    affine field is the boundary traction, which the two parts represent differently).
+    The minimum-norm correction (bond weights penalised relative to their weight, FE
+    stiffness relative to the FEM's weight) is found by Gauss-Newton (the residual is
+    bilinear in weights and rotations).  Applied only when the unit-weight DEM balances
+    its interior discs under an affine field (lattices): for a packing whose own affine
+    state is not an equilibrium there is no affine patch test to pass.
+
+    Parameters
+    ----------
+    x0, radius : the discs (all, anchors included); bonds_i, bonds_j, kn, kt : the bonds
+        with their full (unit-weight) stiffnesses; bond_alpha : their bridging weights
+    tied [k] : tied discs; tie [k, nodes] : their ``N``
+    mesh, D, thickness : the FEM zone; gauss_weight [e, g] : its weight ``1 - alpha``
+    inside_dem : callable ``points -> bool`` (strictly inside the DEM region)
+    """
+    from bemdem.fem.explicit import _b_matrices
+    from bemdem.fem.mesh import boundary_edges
+
+    n = len(x0)
+    nn = mesh.nodes.shape[0]
+    X = mesh.nodes
+    conn = mesh.elements
+    nen = conn.shape[1]
+    alpha0 = np.asarray(bond_alpha, float).copy()
+    Bn, Bt, L = _bond_operators(x0, radius, bonds_i, bonds_j, n)
+    fscale = float(np.max(kn * L)) if len(kn) else 1.0  # a bond's force at unit strain
+    is_tied = np.zeros(n, bool)
+    is_tied[tied] = True
+    r_mean = float(np.mean(radius[tied]))
+
+    def unchanged(note):
+        return Consistency(alpha0, None, np.nan, np.nan, False, note)
+
+    # the unit-weight DEM must be balanced at its interior discs under an affine field
+    K1 = (Bn.T @ sp.diags(kn) @ Bn + Bt.T @ sp.diags(kt) @ Bt).tocsr()
+    coord = np.bincount(np.concatenate([bonds_i, bonds_j]), minlength=n)
+    interior = np.flatnonzero(is_tied & (coord == coord[tied].max()))
+    for eps in _STRAINS:
+        u = _affine(x0, eps)
+        F = (K1 @ u).reshape(-1, 3)[interior]
+        if np.abs(F[:, :2]).max(initial=0) > 1e-8 * fscale or \
+                np.abs(F[:, 2]).max(initial=0) > 1e-8 * fscale * r_mean:
+            return unchanged("overlap: the packing is not in equilibrium under a uniform "
+                             "strain (not a lattice); the bridging weights were not made "
+                             "consistent")
+
+    # rows and unknowns
+    gauss = [(a, b) for a in (-1 / np.sqrt(3), 1 / np.sqrt(3)) for b in
+             (-1 / np.sqrt(3), 1 / np.sqrt(3))] if mesh.kind == "quad4" else [(1 / 3, 1 / 3)]
+    B, detJ = _b_matrices(mesh, gauss)
+    V = detJ * thickness
+    ng = B.shape[1]
+    elem_p, _ = shape_functions(mesh, x0[tied])
+    zone = np.zeros(len(conn), bool)
+    zone[elem_p] = True
+    zone |= (gauss_weight < 1.0 - 1e-12).any(axis=1)
+    be = boundary_edges(mesh)
+    outer = ~np.asarray(inside_dem(X[be].mean(axis=1)), bool)
+    near = np.zeros(nn, bool)
+    near[be[outer].ravel()] = True
+    near[conn[near[conn].any(axis=1)].ravel()] = True
+    in_zone = np.zeros(nn, bool)
+    in_zone[conn[zone].ravel()] = True
+    cons = in_zone & ~near
+    mcons = tied[~near[conn[elem_p]].any(axis=1)]
+    adjustable = np.flatnonzero(is_tied[bonds_i] & is_tied[bonds_j])
+    touch_untied = np.zeros(n, bool)
+    cross = ~is_tied[bonds_i] | ~is_tied[bonds_j]
+    touch_untied[bonds_i[cross]] = True
+    touch_untied[bonds_j[cross]] = True
+    rot = mcons[~touch_untied[mcons]]
+    if not cons.any() or len(adjustable) == 0:
+        return unchanged("overlap: no node or bond to balance")
+
+    # S: the DEM's forces on its dofs -> balanced rows (nodes through N^T; moments / r)
+    Nc = sp.csr_matrix(tie).tocoo()
+    keep_n = np.repeat(cons, 2)
+    S_rows = np.concatenate([2 * Nc.col, 2 * Nc.col + 1, 2 * nn + np.arange(len(mcons))])
+    S_cols = np.concatenate([3 * tied[Nc.row], 3 * tied[Nc.row] + 1, 3 * mcons + 2])
+    S_vals = np.concatenate([Nc.data, Nc.data, np.full(len(mcons), 1.0 / r_mean)])
+    keep = np.concatenate([keep_n, np.ones(len(mcons), bool)])
+    S = sp.csr_matrix((S_vals, (S_rows, S_cols)), shape=(2 * nn + len(mcons), 3 * n))[keep]
+
+    # the FEM: forces of the weighted zone, and of each Gauss point's correction
+    ez = np.flatnonzero(zone)
+    dofs = (2 * conn[:, :, None] + np.arange(2)).reshape(len(conn), 2 * nen)
+    nF = len(ez) * ng * 6
+    fem_rows, AF = [], []
+    for eps in _STRAINS:
+        f_el = np.einsum("egia,ij,j,eg->ea", B, D, eps, V * gauss_weight)
+        f = np.zeros(2 * nn)
+        np.add.at(f, dofs, f_el)
+        fem_rows.append(np.concatenate([-f, np.zeros(len(mcons))])[keep])
+        g = np.einsum("egia,mij,j,eg->egma", B[ez], _SYM, eps, V[ez])
+        rows = np.broadcast_to(dofs[ez][:, None, None, :], g.shape)
+        cols = np.broadcast_to(np.arange(nF).reshape(len(ez), ng, 6)[..., None], g.shape)
+        M = sp.csr_matrix((-g.ravel(), (rows.ravel(), cols.ravel())),
+                          shape=(2 * nn + len(mcons), nF)).tocsr()[keep]
+        AF.append(M * float(D[0, 0]))  # unknowns in units of the FEM's modulus
+
+    # weights of the minimum-norm step: relative to each part's share
+    gwz = gauss_weight[ez].ravel()
+    wF = np.repeat(gwz + 1e-2, 6) ** 2
+    wB = 0.1 * (alpha0[adjustable] + 1e-2) ** 2
+    wT = np.ones(3 * len(rot))
+    nB = len(adjustable)
+    blocks = [(0, nF), (nF, nF + nB), (nF + nB, nF + nB + 3 * len(rot))]
+
+    def solve(W):
+        """Gauss-Newton from the given weights: (alpha, xF, first, last residual)."""
+        alpha = alpha0.copy()
+        theta = np.zeros((3, n))
+        xF = np.zeros(nF)
+        first = last = np.inf
+        for _ in range(max_iter + 1):
+            KD = (Bn.T @ sp.diags(kn * alpha) @ Bn + Bt.T @ sp.diags(kt * alpha) @ Bt).tocsc()
+            res, blocks_B, blocks_T = [], [], []
+            for k, eps in enumerate(_STRAINS):
+                u = _affine(x0, eps)
+                u[2::3] = theta[k]
+                res.append(S @ (-(KD @ u)) + fem_rows[k] + AF[k] @ xF)
+                G = -(Bn.T @ sp.diags(kn * (Bn @ u)) + Bt.T @ sp.diags(kt * (Bt @ u)))
+                blocks_B.append(S @ G.tocsc()[:, adjustable])
+                blocks_T.append(S @ (-KD[:, 3 * rot + 2]))
+            r = np.concatenate(res)
+            last = float(np.abs(r).max()) / fscale
+            if first == np.inf:
+                first = last
+            if last < 1e-12:
+                break
+            A = sp.hstack([sp.vstack(AF), sp.vstack(blocks_B),
+                           sp.block_diag(blocks_T) if len(rot) else
+                           sp.csr_matrix((len(r), 0))]).tocsr()
+            # each kind of unknown in units of its typical effect (columns of one kind
+            # differ in size by their geometry only; a column-wise scale would blow up
+            # unknowns that barely act on the balanced rows)
+            cn = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
+            for lo, hi in blocks:
+                if hi > lo:
+                    cn[lo:hi] = max(float(np.median(cn[lo:hi])), 1e-300)
+            scale = np.sqrt(W) / cn
+            An = A @ sp.diags(scale)
+            AA = (An @ An.T).tocsc()
+            mu = 1e-13 * float(AA.diagonal().mean())
+            y = spsolve(AA + mu * sp.identity(AA.shape[0], format="csc"), -r)
+            dx = scale * (An.T @ y)
+            xF += dx[:nF]
+            alpha[adjustable] += dx[nF:nF + nB]
+            if len(rot):
+                theta[:, rot] += dx[nF + nB:].reshape(3, len(rot))
+        return alpha, xF, first, last
+
+    # the minimum-norm correction may soften a Gauss point of small FEM weight below zero
+    # or a bond of small weight to nothing: those unknowns are made dearer, and again
+    why = ""
+    for _ in range(6):
+        alpha, xF, first, last = solve(np.concatenate([wF, wB, wT]))
+        if last == first:
+            return unchanged(f"overlap: the bridging weights are consistent as they are "
+                             f"(ghost forces of a uniform strain {first:.2e} of a bond force)")
+        if not (last < 1e-6 * first or last < 1e-10):
+            why = f"residual {first:.2e} -> {last:.2e} of a bond force"
+            break
+        extra = np.zeros((len(conn), ng, 3, 3))
+        extra[ez] = np.einsum("egm,mij->egij", xF.reshape(len(ez), ng, 6), _SYM) * float(
+            D[0, 0])
+        d_min = np.linalg.eigvalsh(gauss_weight[ez][..., None, None] * D + extra[ez]).min(
+            axis=-1) / float(D[0, 0])
+        soft_g = d_min < 0.0
+        weak_b = alpha[adjustable] < 0.2 * alpha0[adjustable]
+        lam = _lowest_eigenvalue(Bn, Bt, kn * alpha, kt * alpha, tied, tie, B, V, D,
+                                 gauss_weight, extra, dofs, n, nn)
+        if lam >= -1e-9 and not weak_b.any():
+            return Consistency(alpha, extra, first, last, True,
+                               f"overlap: bridging weights made consistent (ghost forces of a "
+                               f"uniform strain {first:.2e} -> {last:.2e} of a bond force; "
+                               f"{nB} bond weights adjusted, from {alpha[adjustable].min():.3g} "
+                               f"to {alpha[adjustable].max():.3g}; FE stiffness corrected at "
+                               f"{len(ez) * ng} Gauss points)")
+        why = (f"lowest eigenvalue of the coupled stiffness {lam:.2e} of the largest, "
+               f"smallest bond weight {alpha[adjustable].min():.3g}")
+        if not (soft_g.any() or weak_b.any()):
+            break
+        wF = wF * np.repeat(np.where(soft_g.ravel(), 0.01, 1.0), 6)
+        wB = wB * np.where(weak_b, 0.01, 1.0)
+    return unchanged(f"overlap: no consistent bridging weights found that keep both parts "
+                     f"stable ({why}); the weights are left as they are")
+
+
+def _lowest_eigenvalue(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, dofs, n, nn):
+    """Lowest eigenvalue, relative to the largest diagonal entry, of the coupled stiffness
+    with the tied discs' translations eliminated (``u_p = N u``; free of supports, so its
+    rigid modes are zeros): a correction must not make it negative."""
+    from scipy.sparse.linalg import eigsh
+
+    KD = (Bn.T @ sp.diags(kn) @ Bn + Bt.T @ sp.diags(kt) @ Bt).tocsr()
+    Nc = sp.csr_matrix(tie).tocoo()
+    rows = [3 * tied[Nc.row], 3 * tied[Nc.row] + 1]
+    cols = [2 * Nc.col, 2 * Nc.col + 1]
+    vals = [Nc.data, Nc.data]
+    is_tied = np.zeros(n, bool)
+    is_tied[tied] = True
+    own = np.ones((n, 3), bool)
+    own[tied, :2] = False
+    own = np.flatnonzero(own.ravel())
+    rows.append(own)
+    cols.append(2 * nn + own)
+    vals.append(np.ones(len(own)))
+    T = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(3 * n, 2 * nn + 3 * n))
+    Ke = (np.einsum("egki,kl,eglj,eg->eij", B, D, B, V * gauss_weight)
+          + np.einsum("egki,egkl,eglj,eg->eij", B, extra, B, V))
+    m = dofs.shape[1]
+    KF = sp.csr_matrix((Ke.ravel(), (np.repeat(dofs, m, axis=1).ravel(),
+                                     np.tile(dofs, (1, m)).ravel())), shape=(2 * nn, 2 * nn))
+    K = (T.T @ KD @ T + sp.block_diag([KF, sp.csr_matrix((3 * n, 3 * n))])).tocsr()
+    used = np.flatnonzero(np.asarray(abs(K).sum(axis=1)).ravel() > 0)
+    K = K[used][:, used]
+    scale = float(K.diagonal().max())
+    K = K / scale
+    if K.shape[0] <= 2500:
+        return float(np.linalg.eigvalsh(K.toarray())[0])
+    return float(eigsh(K.tocsc(), k=12, sigma=-1e-2, which="LM",
+                       return_eigenvectors=False).min())
+
+
+def _affine(x0: np.ndarray, voigt: np.ndarray) -> np.ndarray:
+    """Translations of the discs [3n] (theta = 0) under the Voigt strain (xx, yy, gamma)."""
+    eps = np.array([[voigt[0], 0.5 * voigt[2]], [0.5 * voigt[2], voigt[1]]])
+    u = np.zeros(3 * len(x0))
+    ua = x0 @ eps.T
+    u[0::3], u[1::3] = ua[:, 0], ua[:, 1]
+    return u

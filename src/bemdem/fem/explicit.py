@@ -95,11 +95,15 @@ class FemModel:
         weight ``1 - alpha`` of the FEM zone (Xiao & Belytschko 2004): the stiffness
         integrand is multiplied by ``w`` at every Gauss point and the element mass by the
         mean of ``w`` over its Gauss points
+    extra_d : optional [e, g, 3, 3] symmetric stiffness added to the integrand at every
+        Gauss point, ``K_e += sum_g B^T extra_d B det J t`` (the overlap's consistency
+        correction, :func:`bemdem.demfem.overlap.affine_consistency`); the masses are not
+        changed
     """
 
     def __init__(self, mesh: FemMesh, material: Elastic, density: float,
                  thickness: float = 1.0, damping: float = 0.0, dt: float | None = None,
-                 safety: float = 0.8, weight=None):
+                 safety: float = 0.8, weight=None, extra_d=None):
         if not density > 0:
             raise ModelError(f"density must be positive (got {density})")
         areas = mesh.areas()
@@ -116,6 +120,14 @@ class FemModel:
             gw = np.asarray(weight(gp.reshape(-1, 2)), float).reshape(gp.shape[:2])
         self.gauss_weight = gw
         self.Ke = self._stiffness(gauss, gw)
+        if extra_d is not None:
+            extra_d = np.asarray(extra_d, float)
+            B, detJ = _b_matrices(mesh, gauss)
+            if extra_d.shape != B.shape[:2] + (3, 3):
+                raise ModelError(f"extra_d has shape {extra_d.shape}, expected "
+                                 f"{B.shape[:2] + (3, 3)}")
+            self.Ke = self.Ke + np.einsum("egki,egkl,eglj,eg->eij", B, extra_d, B,
+                                          detJ) * self.thickness
         n = mesh.nodes.shape[0]
         nen = mesh.elements.shape[1]
         self.mass = np.zeros(n)
