@@ -516,17 +516,16 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
             axis=-1) / float(D[0, 0])
         soft_g = d_min < 0.0
         weak_b = alpha[adjustable] < 0.2 * alpha0[adjustable]
-        lam = _lowest_eigenvalue(Bn, Bt, kn * alpha, kt * alpha, tied, tie, B, V, D,
-                                 gauss_weight, extra, dofs, n, nn)
-        if lam >= -1e-9 and not weak_b.any():
+        stable, stiffness = _stable(Bn, Bt, kn * alpha, kt * alpha, tied, tie, B, V, D,
+                                    gauss_weight, extra, dofs, n, nn)
+        if stable and not weak_b.any():
             return Consistency(alpha, extra, first, last, True,
                                f"overlap: bridging weights made consistent (ghost forces of a "
                                f"uniform strain {first:.2e} -> {last:.2e} of a bond force; "
                                f"{nB} bond weights adjusted, from {alpha[adjustable].min():.3g} "
                                f"to {alpha[adjustable].max():.3g}; FE stiffness corrected at "
                                f"{len(ez) * ng} Gauss points)")
-        why = (f"lowest eigenvalue of the coupled stiffness {lam:.2e} of the largest, "
-               f"smallest bond weight {alpha[adjustable].min():.3g}")
+        why = f"{stiffness}, smallest bond weight {alpha[adjustable].min():.3g}"
         if not (soft_g.any() or weak_b.any()):
             break
         wF = wF * np.repeat(np.where(soft_g.ravel(), 0.01, 1.0), 6)
@@ -535,19 +534,35 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
                      f"stable ({why}); the weights are left as they are")
 
 
-def _lowest_eigenvalue(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, dofs, n, nn):
-    """Lowest eigenvalue, relative to the largest diagonal entry, of the coupled stiffness
-    with the tied discs' translations eliminated (``u_p = N u``; free of supports, so its
-    rigid modes are zeros): a correction must not make it negative."""
-    from scipy.sparse.linalg import eigsh
+def _stable(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, dofs, n, nn,
+            tol: float = 1e-9) -> tuple[bool, str]:
+    """Whether the coupled stiffness with the tied discs' translations eliminated (``u_p =
+    N u``; free of supports, so its rigid modes are zeros) is positive semi-definite: no
+    eigenvalue below ``-tol`` of its largest diagonal entry (a correction must not make it
+    indefinite).  Also says why, for the note.
 
+    Cheap first: with every bond's stiffnesses and every Gauss point's ``w D + extra_d``
+    positive semi-definite, the stiffness is a sum of positive semi-definite parts (the
+    tie's elimination ``T^T K T`` keeps that).  Otherwise the coupled stiffness is built:
+    up to 2500 dofs its lowest eigenvalue is computed densely; above, its inertia is
+    counted (Sylvester) from the pivots of a symmetric sparse factorisation ``L D L^T``
+    of ``K + tol I``: the number of negative pivots is the number of eigenvalues of ``K``
+    below ``-tol``, in one sparse factorisation, about linear in the size for a 2D
+    model.  A shift-invert ``eigsh`` for the lowest eigenvalues was tried first: it
+    needs thousands of iterations where the model's low modes cluster near zero (a large
+    DEM), 57 s for the tunnel example's 15 000 dofs against 0.1 s for the factorisation.
+    """
+    from scipy.sparse.linalg import eigsh, splu
+
+    d_gauss = np.linalg.eigvalsh(gauss_weight[..., None, None] * D + extra)
+    if (kn >= 0).all() and (kt >= 0).all() and \
+            (d_gauss.min(axis=-1) >= -tol * float(D[0, 0])).all():
+        return True, "the coupled stiffness is a sum of positive semi-definite parts"
     KD = (Bn.T @ sp.diags(kn) @ Bn + Bt.T @ sp.diags(kt) @ Bt).tocsr()
     Nc = sp.csr_matrix(tie).tocoo()
     rows = [3 * tied[Nc.row], 3 * tied[Nc.row] + 1]
     cols = [2 * Nc.col, 2 * Nc.col + 1]
     vals = [Nc.data, Nc.data]
-    is_tied = np.zeros(n, bool)
-    is_tied[tied] = True
     own = np.ones((n, 3), bool)
     own[tied, :2] = False
     own = np.flatnonzero(own.ravel())
@@ -564,12 +579,26 @@ def _lowest_eigenvalue(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, 
     K = (T.T @ KD @ T + sp.block_diag([KF, sp.csr_matrix((3 * n, 3 * n))])).tocsr()
     used = np.flatnonzero(np.asarray(abs(K).sum(axis=1)).ravel() > 0)
     K = K[used][:, used]
-    scale = float(K.diagonal().max())
-    K = K / scale
+    K = K / float(K.diagonal().max())
     if K.shape[0] <= 2500:
-        return float(np.linalg.eigvalsh(K.toarray())[0])
-    return float(eigsh(K.tocsc(), k=12, sigma=-1e-2, which="LM",
-                       return_eigenvectors=False).min())
+        lam = float(np.linalg.eigvalsh(K.toarray())[0])
+        return lam >= -tol, f"lowest eigenvalue of the coupled stiffness {lam:.2e} of the largest"
+    Ks = (K + tol * sp.identity(K.shape[0], format="csr")).tocsc()
+    try:
+        # diagonal pivots only (threshold 0) in a symmetric ordering: P K P^T = L U with
+        # U = D L^T, so the signs of U's diagonal are the inertia of K + tol I
+        lu = splu(Ks, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options=dict(SymmetricMode=True))
+        symmetric = np.array_equal(lu.perm_r, lu.perm_c)
+    except RuntimeError:  # an exactly zero pivot: K + tol I singular, so K is indefinite
+        return False, f"the coupled stiffness has an eigenvalue {-tol:.0e} of the largest"
+    if symmetric:
+        neg = int((lu.U.diagonal() < 0).sum())
+        return neg == 0, (f"{neg} eigenvalues of the coupled stiffness below {-tol:.0e} of "
+                          f"the largest")
+    lam = float(eigsh(K.tocsc(), k=6, sigma=-1e-6, which="LM",
+                      return_eigenvectors=False).min())
+    return lam >= -tol, f"lowest eigenvalue of the coupled stiffness {lam:.2e} of the largest"
 
 
 def _affine(x0: np.ndarray, voigt: np.ndarray) -> np.ndarray:
