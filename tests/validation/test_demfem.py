@@ -401,16 +401,7 @@ def test_consistent_weights_keep_the_system_elastic_and_conservative():
     d.v[system.tied] = system.N @ fem.v
     d.v[np.setdiff1d(np.arange(setup.n_real), system.tied)] = [0.2, -0.1]
     d.v[setup.n_real:] = 0.0
-    p0 = system.momentum().copy()
-    system.step(1)
-    e0 = system.total_energy()
-    energy, momentum = [], []
-    for _ in range(40):
-        system.step(100)
-        energy.append(system.total_energy())
-        momentum.append(system.momentum().copy())
-    assert np.abs(np.array(energy) / e0 - 1).max() < 0.01
-    assert np.abs(np.array(momentum) - p0).max() < 1e-10 * np.abs(p0).max()
+    _assert_energy_and_momentum_kept(system)
 
 
 def test_patch_test_inclined_overlap_lagrange_keeps_the_tie():
@@ -490,17 +481,7 @@ def test_free_block_keeps_energy_and_momentum(constraint):
     d.v[:] = field(d.x0)
     fem.v[:] = field(setup.mesh.nodes)
     d.v[system.tied] = system.N @ fem.v
-    p0 = system.momentum().copy()
-    system.step(1)
-    e0 = system.total_energy()
-    energy, momentum = [], []
-    for _ in range(40):
-        system.step(100)
-        energy.append(system.total_energy())
-        momentum.append(system.momentum().copy())
-    energy = np.array(energy)
-    assert np.abs(energy / e0 - 1).max() < 0.01
-    assert np.abs(np.array(momentum) - p0).max() < 1e-10 * np.abs(p0).max()
+    _assert_energy_and_momentum_kept(system)
 
 
 # --------------------------------------------------------------------------- 5. waves
@@ -680,3 +661,18 @@ def test_equilibrium_does_not_depend_on_the_protocol():
           for s in (at_once, ramped)]
     assert u1[1] > 3e-7  # the ramped column shears
     assert u1[0] == pytest.approx(u1[1], rel=1e-3)
+
+
+def _assert_energy_and_momentum_kept(system, blocks: int = 40, steps: int = 100):
+    """Undamped: the total energy stays within 1% and the momentum to 1e-10 over
+    ``blocks`` x ``steps`` steps from the state set up by the caller."""
+    p0 = system.momentum().copy()
+    system.step(1)
+    e0 = system.total_energy()
+    energy, momentum = [], []
+    for _ in range(blocks):
+        system.step(steps)
+        energy.append(system.total_energy())
+        momentum.append(system.momentum().copy())
+    assert np.abs(np.array(energy) / e0 - 1).max() < 0.01
+    assert np.abs(np.array(momentum) - p0).max() < 1e-10 * np.abs(p0).max()
