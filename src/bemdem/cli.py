@@ -186,11 +186,26 @@ def run(
             for col in ("u_r", "sigma_tt", "sigma_rr"):
                 vt.add_column(col)
             for sample, errs in validation.items():
-                if isinstance(errs, dict):
+                if isinstance(errs, dict) and any(
+                        f"{c}_max_rel_error" in errs for c in ("u_r", "sigma_tt", "sigma_rr")):
                     vt.add_row(Text(sample), *(Text(f"{errs[f'{c}_max_rel_error']:.2e}")
                                                if f"{c}_max_rel_error" in errs else Text("-")
                                                for c in ("u_r", "sigma_tt", "sigma_rr")))
             out.print(vt)
+        exc = summary.get("excavation")
+        if isinstance(exc, dict) and exc.get("stages"):
+            st = Table(title="excavation: wall u_r (mm) and bonds broken so far")
+            for col in ("stage", "support", "its", "crown", "spring", "invert", "tens.",
+                        "shear"):
+                st.add_column(col)
+            for rec in exc["stages"]:
+                w, b = rec.get("wall", {}), rec.get("bonds", {})
+                st.add_row(*(Text(str(v)) for v in (
+                    rec["stage"], f"{rec['support']:g}", rec.get("iterations"),
+                    *(f"{1e3 * w.get(p, float('nan')):.3f}"
+                      for p in ("crown", "springline_right", "invert")),
+                    b.get("broken_tension"), b.get("broken_shear"))))
+            out.print(st)
     if status == "failed":
         _error(f"run failed: {summary.get('message', 'no message')}")
         raise typer.Exit(EXIT_FAILED)
