@@ -27,7 +27,7 @@ from bemdem.errors import ModelError, SolverError
 from bemdem.model.schema import Model
 
 __all__ = ["lattice_divisions", "interface_divisions", "build_partners", "run_coupling",
-           "run_condensed"]
+           "run_condensed", "attach_condensed", "solve_condensed", "condensed_neighbours"]
 
 
 def _key(iface) -> str:
@@ -179,19 +179,14 @@ def build_partners(model: Model, regions: dict, dems: dict, progress=None):
     return partners, ifaces
 
 
-def run_condensed(model: Model, partners: dict, ifaces: list) -> dict:
-    """``coupling.mode: condensed``: each BEM region's ``F = F0 + K u`` (eqs. 13-22) acts as
-    a boundary operator on the FE nodes of its DEM/FEM neighbour inside the explicit loop,
-    so one quasi-static run solves the coupled problem; the BEM interface displacements
-    are then the FE nodes'.  Returns what ``summary.json`` records."""
-    import time
-
+def condensed_neighbours(partners: dict, ifaces: list) -> dict[str, str]:
+    """BEM region -> the DEM/FEM subdomain it is condensed into (``coupling.mode:
+    condensed``): every interface must join one of each, and a BEM region one DEM/FEM."""
     where = "coupling.mode: condensed"
     neighbour: dict[str, str] = {}
     for iface in ifaces:
-        kinds = {s: type(partners[s]) for s in iface.sides}
-        bem = [s for s, k in kinds.items() if k is BemPartner]
-        dfm = [s for s, k in kinds.items() if k is DemFemRegion]
+        bem = [s for s in iface.sides if isinstance(partners[s], BemPartner)]
+        dfm = [s for s in iface.sides if isinstance(partners[s], DemFemRegion)]
         if len(bem) != 1 or len(dfm) != 1:
             raise ModelError(f"{where} needs every interface between a BEM region and a "
                              f"dem_fem subdomain ({iface.key} is not)")
@@ -200,30 +195,59 @@ def run_condensed(model: Model, partners: dict, ifaces: list) -> dict:
                              "it can be condensed into one only")
     if not neighbour:
         raise ModelError(f"{where} needs an interface between a BEM region and a dem_fem one")
+    return neighbour
+
+
+def attach_condensed(partners: dict, ifaces: list, hold: bool = False) -> dict[str, str]:
+    """Each BEM region's ``F = F0 + K u`` (eqs. 13-22) as a boundary operator on the FE
+    nodes of its DEM/FEM neighbour.  ``F0`` is ramped with the neighbour's loads, or with
+    ``hold`` applied at full value from the start (an in-situ state, whose installed stresses
+    it balances).  Returns :func:`condensed_neighbours`."""
+    neighbour = condensed_neighbours(partners, ifaces)
     for bem, dfm in neighbour.items():
         p, d = partners[bem], partners[dfm]
         ids = np.full(len(p.cond.nodes), -1, dtype=np.int64)
         for key, rows in p._rows.items():
             ids[rows] = d.edges[key]
         if np.any(ids < 0):
-            raise ModelError(f"{where}: BEM region {bem!r} has interface nodes without FE nodes")
-        d.system.add_operator(ids, p.cond.F0, p.cond.K)
+            raise ModelError(f"coupling.mode: condensed: BEM region {bem!r} has interface "
+                             "nodes without FE nodes")
+        if hold:
+            d.system.add_operator(ids, np.zeros(2 * len(ids)), p.cond.K)
+            np.add.at(d.system.base_n, ids, -p.cond.F0.reshape(-1, 2))
+        else:
+            d.system.add_operator(ids, p.cond.F0, p.cond.K)
+    return neighbour
+
+
+def solve_condensed(partners: dict, neighbour: dict[str, str]) -> dict:
+    """One quasi-static run of each DEM/FEM subdomain with its condensed neighbours, then
+    the BEM regions at the FE nodes' displacements.  Returns what ``summary.json``
+    records: ``subdomains`` (costs), ``seconds``, ``converged``, ``unbalanced_ratio``."""
+    import time
+
     t0 = time.perf_counter()
     out = {"mode": "condensed", "subdomains": {}}
     for dfm in sorted(set(neighbour.values())):
-        d = partners[dfm]
-        d.solve({})
-        out["subdomains"][dfm] = d.last_cost()
+        partners[dfm].solve({})
+        out["subdomains"][dfm] = partners[dfm].last_cost()
     for bem, dfm in neighbour.items():
         p, d = partners[bem], partners[dfm]
-        conds = {key: Condition("dirichlet", d.system.fem.u[d.edges[key]].copy())
-                 for key in p._rows}
-        p.solve(conds)
+        p.solve({key: Condition("dirichlet", d.system.fem.u[d.edges[key]].copy())
+                 for key in p._rows})
     ratios = [c.get("unbalanced_ratio") or 0.0 for c in out["subdomains"].values()]
     out["seconds"] = time.perf_counter() - t0
     out["converged"] = bool(max(ratios) < 1e-4)
     out["unbalanced_ratio"] = float(max(ratios))
     return out
+
+
+def run_condensed(model: Model, partners: dict, ifaces: list) -> dict:
+    """``coupling.mode: condensed``: the BEM regions act inside the DEM/FEM's explicit loop
+    (:func:`attach_condensed`), so one quasi-static run solves the coupled problem; the BEM
+    interface displacements are then the FE nodes'.  Returns what ``summary.json``
+    records."""
+    return solve_condensed(partners, attach_condensed(partners, ifaces))
 
 
 def run_coupling(model: Model, partners: dict, ifaces: list, progress=None):

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from bemdem.bem.partner import BemPartner
+from bemdem.coupled_run import attach_condensed, solve_condensed
 from bemdem.coupling import accelerator_from_config, couple, solving_sequence_of
 from bemdem.dem.driver import run_to_equilibrium
 from bemdem.demfem.insitu import rebase
@@ -71,52 +72,6 @@ def install(region: DemFemRegion, tolerance: float, max_steps: int,
             "max_displacement": moved}
 
 
-def _neighbours(partners: dict, ifaces: list) -> dict[str, str]:
-    """BEM region -> its DEM/FEM neighbour, for the condensed mode."""
-    where = "coupling.mode: condensed"
-    out: dict[str, str] = {}
-    for iface in ifaces:
-        bem = [s for s in iface.sides if isinstance(partners[s], BemPartner)]
-        dfm = [s for s in iface.sides if isinstance(partners[s], DemFemRegion)]
-        if len(bem) != 1 or len(dfm) != 1:
-            raise ModelError(f"{where} needs every interface between a BEM region and a "
-                             f"dem_fem subdomain ({iface.key} is not)")
-        if out.setdefault(bem[0], dfm[0]) != dfm[0]:
-            raise ModelError(f"{where}: BEM region {bem[0]!r} touches two DEM/FEM subdomains")
-    return out
-
-
-def _attach_condensed(partners: dict, ifaces: list) -> dict[str, str]:
-    """Each BEM region's ``F = F0 + K u`` on its neighbour's FE nodes, with ``F0`` (the
-    in-situ tractions) held at full value from the start, as the installed stresses are."""
-    nb = _neighbours(partners, ifaces)
-    for bem, dfm in nb.items():
-        p, d = partners[bem], partners[dfm]
-        ids = np.full(len(p.cond.nodes), -1, dtype=np.int64)
-        for key, rows in p._rows.items():
-            ids[rows] = d.edges[key]
-        d.system.add_operator(ids, np.zeros(2 * len(ids)), p.cond.K)
-        np.add.at(d.system.base_n, ids, -p.cond.F0.reshape(-1, 2))
-    return nb
-
-
-def _solve_condensed(partners: dict, nb: dict[str, str]) -> dict:
-    from bemdem.coupling import Condition
-
-    t0 = time.perf_counter()
-    costs = {}
-    for dfm in sorted(set(nb.values())):
-        partners[dfm].solve({})
-        costs[dfm] = partners[dfm].last_cost()
-    for bem, dfm in nb.items():
-        p, d = partners[bem], partners[dfm]
-        p.solve({key: Condition("dirichlet", d.system.fem.u[d.edges[key]].copy())
-                 for key in p._rows})
-    ratio = max((c.get("unbalanced_ratio") or 0.0) for c in costs.values())
-    return {"converged": bool(ratio < 1e-4), "iterations": 1, "unbalanced_ratio": ratio,
-            "seconds": time.perf_counter() - t0, "costs": costs}
-
-
 def run_stages(model, name: str, setup, partners: dict, ifaces: list, out_dir: Path,
                progress: Callable | None = None, dem_progress: Callable | None = None,
                on_stage: Callable | None = None, resume: dict | None = None) -> dict:
@@ -142,7 +97,7 @@ def run_stages(model, name: str, setup, partners: dict, ifaces: list, out_dir: P
         records = resume["stages"]
         first = len(records)
     out = {"install": info, "stages": records, "mode": cs.mode}
-    nb = _attach_condensed(partners, ifaces) if condensed else None
+    nb = attach_condensed(partners, ifaces, hold=True) if condensed else None
     if not condensed:
         seq = solving_sequence_of(partners, ifaces)
         out["sequence"] = seq.to_dict()
@@ -168,7 +123,7 @@ def run_stages(model, name: str, setup, partners: dict, ifaces: list, out_dir: P
                 # for an induced displacement of 1e-3 of the final one, measured)
                 rec.update(converged=True, iterations=0, installed=True)
             elif condensed:
-                res = _solve_condensed(partners, nb)
+                res = solve_condensed(partners, nb)
                 rec.update(converged=res["converged"], iterations=1,
                            unbalanced_ratio=res["unbalanced_ratio"])
             else:
@@ -213,23 +168,29 @@ def seq_dirichlet(seq, key: str) -> str:
 
 # ----------------------------------------------------------------------------- state
 
+#: what changes while a DEM/FEM subdomain runs: (part of the subdomain, attributes)
+_STATE = (("discs", ("x0", "u", "v", "theta", "omega", "fix", "vpres", "f_ext", "m_ext")),
+          ("bonds", ("d0", "ft", "state", "t_break", "x_break", "c0")),
+          ("fem", ("u", "v", "f0", "sigma0", "fix", "vpres", "f_ext")),
+          ("system", ("base_p", "base_n", "_fc_p", "_fc_n")))
+
+
+def _parts(p) -> dict:
+    s = p.system
+    return {"discs": s.sim.discs, "bonds": s.sim.bonds, "fem": s.fem, "system": s}
+
 def _arrays(partners: dict) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for name, p in partners.items():
         if isinstance(p, BemPartner):
             out[f"{name}.u"] = p._u
             continue
-        s = p.system
-        d, b, f = s.sim.discs, s.sim.bonds, s.fem
-        for attr in ("x0", "u", "v", "theta", "omega", "fix", "vpres", "f_ext", "m_ext"):
-            out[f"{name}.discs.{attr}"] = getattr(d, attr)
-        for attr in ("d0", "ft", "state", "t_break", "x_break", "c0"):
-            out[f"{name}.bonds.{attr}"] = getattr(b, attr)
-        for attr in ("u", "v", "f0", "sigma0", "fix", "vpres", "f_ext"):
-            out[f"{name}.fem.{attr}"] = getattr(f, attr)
-        for attr in ("base_p", "base_n", "_fc_p", "_fc_n"):
-            out[f"{name}.system.{attr}"] = getattr(s, attr)
-        out[f"{name}.clock"] = np.array([s.sim.time, s.sim.steps, f.time, p.solves], float)
+        s, parts = p.system, _parts(p)
+        for part, attrs in _STATE:
+            for attr in attrs:
+                out[f"{name}.{part}.{attr}"] = getattr(parts[part], attr)
+        out[f"{name}.clock"] = np.array([s.sim.time, s.sim.steps, s.fem.time, p.solves],
+                                        float)
         out[f"{name}.sim.work"] = s.sim.work
         for key, v in p._applied.items():
             out[f"{name}.applied.{key}"] = v
@@ -293,19 +254,13 @@ def load_state(folder: Path, model, partners: dict) -> dict:
         if isinstance(p, BemPartner):
             p._u = z[f"{name}.u"].copy()
             continue
-        s = p.system
-        d, b, f = s.sim.discs, s.sim.bonds, s.fem
-        for attr in ("x0", "u", "v", "theta", "omega", "fix", "vpres", "f_ext", "m_ext"):
-            setattr(d, attr, np.ascontiguousarray(z[f"{name}.discs.{attr}"]))
-        for attr in ("d0", "ft", "state", "t_break", "x_break", "c0"):
-            setattr(b, attr, np.ascontiguousarray(z[f"{name}.bonds.{attr}"]))
-        for attr in ("u", "v", "f0", "sigma0", "fix", "vpres", "f_ext"):
-            setattr(f, attr, np.ascontiguousarray(z[f"{name}.fem.{attr}"]))
-        for attr in ("base_p", "base_n", "_fc_p", "_fc_n"):
-            setattr(s, attr, np.ascontiguousarray(z[f"{name}.system.{attr}"]))
+        s, parts = p.system, _parts(p)
+        for part, attrs in _STATE:
+            for attr in attrs:
+                setattr(parts[part], attr, np.ascontiguousarray(z[f"{name}.{part}.{attr}"]))
         t_sim, steps, t_fem, solves = z[f"{name}.clock"]
-        s.sim.time, s.sim.steps, f.time, p.solves = float(t_sim), int(steps), float(t_fem), \
-            int(solves)
+        s.sim.time, s.sim.steps, s.fem.time = float(t_sim), int(steps), float(t_fem)
+        p.solves = int(solves)
         s.sim.work = np.ascontiguousarray(z[f"{name}.sim.work"])
         for key in p._applied:
             p._applied[key] = z[f"{name}.applied.{key}"].copy()

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from bemdem.analytic import cartesian_to_polar_stress, cartesian_to_polar_vector
+from bemdem.analytic import polar as _polar
 from bemdem.analytic.kirsch import kirsch_polar_displacement
 
-__all__ = ["POINTS", "polar", "wall_displacements", "kirsch_wall", "wall_error",
+__all__ = ["POINTS", "polar", "wall_displacements", "hoop_stress", "kirsch_wall", "wall_error",
            "points_at_angles"]
 
 #: the named wall points of a tunnel and their angle from +x, degrees
@@ -24,15 +26,21 @@ POINTS = {"springline_right": 0.0, "crown": 90.0, "springline_left": 180.0, "inv
 
 def polar(points: np.ndarray, center) -> tuple[np.ndarray, np.ndarray]:
     """Radius and angle (rad, from +x) of ``points`` [n, 2] about ``center``."""
-    d = np.asarray(points, float) - np.asarray(center, float)
-    return np.hypot(d[:, 0], d[:, 1]), np.arctan2(d[:, 1], d[:, 0])
+    r, c, s = _polar(np.asarray(points, float), np.asarray(center, float))
+    return r, np.arctan2(s, c)
 
 
 def wall_displacements(positions: np.ndarray, u: np.ndarray, center) -> np.ndarray:
     """Radial displacement [n] of points ``positions`` with displacements ``u``, positive
     away from ``center``."""
-    d = np.asarray(positions, float) - np.asarray(center, float)
-    return np.einsum("ij,ij->i", u, d) / np.hypot(d[:, 0], d[:, 1])
+    _, c, s = _polar(np.asarray(positions, float), np.asarray(center, float))
+    return cartesian_to_polar_vector(np.asarray(u, float), c, s)[0]
+
+
+def hoop_stress(stress: np.ndarray, points: np.ndarray, center) -> np.ndarray:
+    """``sigma_tt`` [n] of stresses [n, 3] (xx, yy, xy) at ``points`` about ``center``."""
+    _, c, s = _polar(np.asarray(points, float), np.asarray(center, float))
+    return cartesian_to_polar_stress(np.asarray(stress, float), c, s)[1]
 
 
 def kirsch_wall(positions: np.ndarray, center, radius: float, insitu, E: float, nu: float,

@@ -21,8 +21,16 @@ from pathlib import Path
 import numpy as np
 
 from bemdem.analytic.kirsch import kirsch_stress
+from bemdem.bem.partner import BemPartner
 from bemdem.staged_run import excavated, load_state, run_stages
-from bemdem.tunnel import POINTS, kirsch_wall, points_at_angles, polar, wall_displacements
+from bemdem.tunnel import (
+    POINTS,
+    hoop_stress,
+    kirsch_wall,
+    points_at_angles,
+    polar,
+    wall_displacements,
+)
 
 __all__ = ["run_excavation", "wall_record", "kirsch_circle_mean", "damage_extent"]
 
@@ -85,13 +93,6 @@ def kirsch_circle_mean(centers: np.ndarray, radius: float, hole_center, a: float
     return out
 
 
-def _tt(stress: np.ndarray, points: np.ndarray, c) -> np.ndarray:
-    """Hoop stress of [m, 3] stresses at points about ``c``."""
-    _, th = polar(points, c)
-    cs, sn = np.cos(th), np.sin(th)
-    return stress[:, 0] * sn**2 + stress[:, 1] * cs**2 - 2 * stress[:, 2] * sn * cs
-
-
 def damage_extent(setup, bins: int = 36) -> list[dict]:
     """Per angular bin: bonds broken in tension and in shear, and the damaged zone's depth
     (largest distance of a break from the opening's centre, less the wall's mean radius)."""
@@ -136,10 +137,9 @@ def _radial_lines(setup, model, partners: dict, c, a, s0, E, nu, rm0, rd) -> dic
     discs (Love-Weber) in the DEM region, the FE field in the FEM-only part, the BEM
     beyond, each against Kirsch (circle means where the discs measure)."""
     from bemdem.bem.interior import evaluate
-    from bemdem.bem.partner import BemPartner
     from bemdem.demfem_run import demfem_probes
 
-    bems = [p for p in partners.values() if isinstance(p, BemPartner)]
+    bems = [(p.region, p.solution()) for p in partners.values() if isinstance(p, BemPartner)]
     radii = a * np.concatenate([np.linspace(1.0 + (rm0 + 2 * rd) / a, 3.0, 9)[:-1],
                                 np.array([3.0, 3.5, 4.0, 5.0, 6.0, 8.0])])
     out = {}
@@ -156,16 +156,16 @@ def _radial_lines(setup, model, partners: dict, c, a, s0, E, nu, rm0, rd) -> dic
             sel = mine & setup.dem_region.contains(pts, margin=rm)
             if np.any(sel):
                 ref[sel] = kirsch_circle_mean(pts[sel], rm, c, a, s0)
-        for p in bems:
+        for region, sol in bems:
             left = np.flatnonzero(~mine & np.isnan(u[:, 0]))
             if left.size:
-                ub, sb, _ = evaluate(p.region, p.solution(), pts[left], check=False)
+                ub, sb, _ = evaluate(region, sol, pts[left], check=False)
                 ok = np.isfinite(ub[:, 0])
                 u[left[ok]], s[left[ok]] = ub[ok], sb[ok]
         urk = kirsch_wall(pts, c, a, s0, E, nu, model.plane)
         out[name] = {"r": radii.tolist(), "u_r": wall_displacements(pts, u, c).tolist(),
-                     "u_r_kirsch": urk.tolist(), "sigma_tt": _tt(s, pts, c).tolist(),
-                     "sigma_tt_kirsch": _tt(ref, pts, c).tolist()}
+                     "u_r_kirsch": urk.tolist(), "sigma_tt": hoop_stress(s, pts, c).tolist(),
+                     "sigma_tt_kirsch": hoop_stress(ref, pts, c).tolist()}
     return out
 
 
@@ -206,7 +206,7 @@ def validation(setup, model, partners: dict | None = None) -> dict:
         ref = kirsch_circle_mean(pts, rm, c, a, s0)
         urk_p = kirsch_wall(pts, c, a, s0, E, nu, model.plane)
         ur_p = wall_displacements(pts, uu, c)
-        tt, ttk = _tt(ss, pts, c), _tt(ref, pts, c)
+        tt, ttk = hoop_stress(ss, pts, c), hoop_stress(ref, pts, c)
         rings[label] = {"radius": float(rho), "measure_radius": float(rm),
                         "u_r_max_rel_error": float(np.abs(ur_p - urk_p).max()
                                                    / np.abs(urk_p).max()),
@@ -256,7 +256,7 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
             files.append(write_bonds_vtk(out_dir / f"{name}_bonds_{tag}.vtu", sim).name)
             files.append(write_fem_vtk(out_dir / f"{name}_fem_{tag}.vtu", setup).name)
             for bname, p in partners.items():
-                if hasattr(p, "solution"):  # a BEM region: its boundary at this stage
+                if isinstance(p, BemPartner):  # its boundary at this stage
                     sol = p.solution()
                     files.append(write_boundary_vtk(
                         out_dir / f"{bname}_boundary_{tag}.vtu", p.region.mesh, sol.u,

@@ -12,10 +12,13 @@ from __future__ import annotations
 import numpy as np
 
 from bemdem.analytic import (
+    cartesian_to_polar_stress,
+    cartesian_to_polar_vector,
     kirsch_polar_displacement,
     kirsch_polar_stress,
     lame_polar_stress,
     lame_radial_displacement,
+    polar,
 )
 from bemdem.bem.interior import OUTSIDE, classify_points, evaluate
 
@@ -23,16 +26,9 @@ __all__ = ["reference_samples", "compare"]
 
 
 def _polar(points, center, u, stress):
-    d = points - np.asarray(center)
-    th = np.arctan2(d[:, 1], d[:, 0])
-    c, s = np.cos(th), np.sin(th)
-    ur = u[:, 0] * c + u[:, 1] * s
-    ut = -u[:, 0] * s + u[:, 1] * c
-    sxx, syy, sxy = stress.T
-    srr = sxx * c * c + syy * s * s + 2 * sxy * s * c
-    stt = sxx * s * s + syy * c * c - 2 * sxy * s * c
-    srt = (syy - sxx) * s * c + sxy * (c * c - s * s)
-    return np.linalg.norm(d, axis=1), th, ur, ut, srr, stt, srt
+    r, c, s = polar(np.asarray(points, float), np.asarray(center, float))
+    ur, ut = cartesian_to_polar_vector(u, c, s)
+    return (r, np.arctan2(s, c), ur, ut, *cartesian_to_polar_stress(stress, c, s))
 
 
 def reference_samples(ref) -> dict[str, np.ndarray]:

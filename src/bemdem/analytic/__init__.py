@@ -18,6 +18,7 @@ kelvin
     Point force in an infinite plane (2D fundamental solution).
 """
 
+from ._elastic import cartesian_to_polar_stress, cartesian_to_polar_vector, polar
 from .kelvin import kelvin_displacement, kelvin_stress
 from .kirsch import (
     kirsch_displacement,
@@ -35,6 +36,9 @@ from .uniform import (
 )
 
 __all__ = [
+    "polar",
+    "cartesian_to_polar_vector",
+    "cartesian_to_polar_stress",
     "kirsch_stress",
     "kirsch_polar_stress",
     "kirsch_displacement",

@@ -104,3 +104,19 @@ def polar_to_cartesian_vector(
 ) -> np.ndarray:
     """Cartesian [n, 2] vector from its radial and hoop components."""
     return np.column_stack((ur * c - ut * s, ur * s + ut * c))
+
+
+def cartesian_to_polar_vector(u: np.ndarray, c: np.ndarray, s: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray]:
+    """Radial and hoop components of vectors ``u`` [n, 2] at angles (cos ``c``, sin ``s``)."""
+    return u[:, 0] * c + u[:, 1] * s, -u[:, 0] * s + u[:, 1] * c
+
+
+def cartesian_to_polar_stress(stress: np.ndarray, c: np.ndarray, s: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sigma_rr, sigma_tt, sigma_rt`` of stresses [n, 3] (xx, yy, xy) at angles (cos ``c``,
+    sin ``s``); the inverse of :func:`polar_to_cartesian_stress`."""
+    sxx, syy, sxy = stress[:, 0], stress[:, 1], stress[:, 2]
+    cc, ss, cs = c * c, s * s, c * s
+    return (sxx * cc + syy * ss + 2.0 * sxy * cs, sxx * ss + syy * cc - 2.0 * sxy * cs,
+            (syy - sxx) * cs + sxy * (cc - ss))

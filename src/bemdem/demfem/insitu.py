@@ -104,22 +104,10 @@ class Excavation:
 
 
 def boundary_distance(region: Region2D, points) -> np.ndarray:
-    """Signed distance [n] of points from a region's boundary, positive outside it."""
+    """Signed distance [n] of points from a region's boundary, positive outside it
+    (:meth:`Region2D.boundary_distance` with the sign of :meth:`Region2D.contains`)."""
     p = np.atleast_2d(np.asarray(points, float))
-    if region.circle is not None:
-        cx, cy, rin, rout = region.circle
-        rho = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
-        d = rho - rout
-        return d if rin <= 0 else np.maximum(d, rin - rho)
-    best = np.full(len(p), np.inf)
-    for ring in (region.outer, *region.holes):
-        a, b = ring, np.roll(ring, -1, axis=0)
-        ab = b - a
-        t = np.clip(np.einsum("nmk,mk->nm", p[:, None] - a[None], ab)
-                    / np.einsum("mk,mk->m", ab, ab), 0.0, 1.0)
-        q = a[None] + t[..., None] * ab[None]
-        best = np.minimum(best, np.linalg.norm(p[:, None] - q, axis=2).min(axis=1))
-    return np.where(region.contains(p), -best, best)
+    return np.where(region.contains(p), -1.0, 1.0) * region.boundary_distance(p)
 
 
 def wall_offset(positions, bonds: Bonds, opening: Region2D, spacing: float) -> float:
