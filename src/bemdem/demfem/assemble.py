@@ -69,7 +69,7 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
             c = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt,
                                    a_b, tied, tie, mesh, d_matrix(material),
                                    discs.thickness, probe.gauss_weight,
-                                   lambda p: bridging.dem.contains(p, margin=bridging._tol))
+                                   bridging.is_fem_end)
             notes.append(c.note)
             if c.applied:
                 a_b = c.bond_alpha

@@ -43,8 +43,8 @@ from bemdem.dem.packing import Region2D
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import FemMesh
 
-__all__ = ["Bridging", "Consistency", "affine_consistency", "natural_coordinates",
-           "shape_functions", "tie_operator"]
+__all__ = ["Bridging", "Consistency", "affine_consistency", "end_pieces",
+           "natural_coordinates", "shape_functions", "tie_operator"]
 
 
 def _boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
@@ -67,6 +67,30 @@ def _boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
             p = a + s * (b - a)
             out.append(np.stack([p[:-1], p[1:]], axis=1))
     return np.vstack(out)
+
+
+def end_pieces(pieces: np.ndarray, own: Region2D, other: Region2D, probe: float,
+               tol: float) -> np.ndarray:
+    """Which boundary pieces [m, 2, 2] of region ``own`` are an *end* inside ``other``:
+    the piece lies inside ``other`` and so does the point ``probe`` beyond it, outwards
+    from ``own``.
+
+    A piece whose outside, one probe away, leaves ``other`` is a boundary the two regions
+    share (a column's lateral side), even when ``other`` reaches a little past it: a
+    hexagonal lattice's material ends at the centres of its edge discs, a radius inside
+    its region, so an FEM zone flush with that material lies inside the DEM region by a
+    radius and is still no end.  ``probe = 0`` tests the piece's midpoint alone.
+    """
+    mid = pieces.mean(axis=1)
+    inside = other.contains(mid, margin=tol)
+    if probe <= 0.0 or not inside.any():
+        return inside
+    t = pieces[:, 1] - pieces[:, 0]
+    n = np.column_stack([t[:, 1], -t[:, 0]]) / np.maximum(
+        np.linalg.norm(t, axis=1), 1e-300)[:, None]
+    a, b = mid + probe * n, mid - probe * n
+    out = np.where(own.contains(a, margin=-tol)[:, None], b, a)  # the side outside own
+    return inside & other.contains(out, margin=-tol)
 
 
 def _segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
@@ -123,8 +147,9 @@ class Bridging:
         tol = 1e-7 * scale
         sd = _boundary_pieces(self.dem, h)
         sf = _boundary_pieces(self.fem, h)
-        dem_end = sd[self.fem.contains(sd.mean(axis=1), margin=tol)]
-        fem_end = sf[self.dem.contains(sf.mean(axis=1), margin=tol)]
+        probe = 0.0 if self.particles is None else 2.0 * float(np.max(self.particles[1]))
+        dem_end = sd[end_pieces(sd, self.dem, self.fem, probe, tol)]
+        fem_end = sf[end_pieces(sf, self.fem, self.dem, probe, tol)]
         if dem_end.size == 0 and fem_end.size == 0:
             raise ModelError("the DEM region and the FEM zone do not overlap")
         if dem_end.size == 0:
@@ -148,6 +173,13 @@ class Bridging:
         self._dem_end = _Ends(dem_end, gap)
         self._fem_end = _Ends(fem_end, np.zeros(len(fem_end)))
         self._tol = tol
+        self._probe = probe
+
+    def is_fem_end(self, pieces: np.ndarray) -> np.ndarray:
+        """Which pieces [m, 2, 2] of the FEM zone's boundary end inside the DEM region (see
+        :func:`end_pieces`); the others are the union's outer boundary."""
+        return end_pieces(np.asarray(pieces, float), self.fem, self.dem, self._probe,
+                          self._tol)
 
     def in_dem(self, points) -> np.ndarray:
         return self.dem.contains(np.asarray(points, float), margin=-self._tol)
@@ -320,7 +352,7 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
                        bonds_j: np.ndarray, kn: np.ndarray, kt: np.ndarray,
                        bond_alpha: np.ndarray, tied: np.ndarray, tie: sp.csr_matrix,
                        mesh: FemMesh, D: np.ndarray, thickness: float,
-                       gauss_weight: np.ndarray, inside_dem, *, max_iter: int = 30
+                       gauss_weight: np.ndarray, is_fem_end, *, max_iter: int = 30
                        ) -> Consistency:
     """Make the weighted DEM and the weighted FEM balance node by node under every affine
     displacement (the ghost forces of the bridging domain removed).
@@ -359,7 +391,9 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
         with their full (unit-weight) stiffnesses; bond_alpha : their bridging weights
     tied [k] : tied discs; tie [k, nodes] : their ``N``
     mesh, D, thickness : the FEM zone; gauss_weight [e, g] : its weight ``1 - alpha``
-    inside_dem : callable ``points -> bool`` (strictly inside the DEM region)
+    is_fem_end : callable ``pieces [m, 2, 2] -> bool``: which edges of the FEM zone's
+        boundary end inside the DEM region (:meth:`Bridging.is_fem_end`); the others are
+        the union's outer boundary
     """
     from bemdem.fem.explicit import _b_matrices
     from bemdem.fem.mesh import boundary_edges
@@ -403,7 +437,7 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     zone[elem_p] = True
     zone |= (gauss_weight < 1.0 - 1e-12).any(axis=1)
     be = boundary_edges(mesh)
-    outer = ~np.asarray(inside_dem(X[be].mean(axis=1)), bool)
+    outer = ~np.asarray(is_fem_end(X[be]), bool)
     near = np.zeros(nn, bool)
     near[be[outer].ravel()] = True
     near[conn[near[conn].any(axis=1)].ravel()] = True

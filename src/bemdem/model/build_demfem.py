@@ -29,6 +29,7 @@ from bemdem.demfem.insitu import (
     strain_of,
     wall_offset,
 )
+from bemdem.demfem.overlap import end_pieces
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import (
@@ -190,9 +191,9 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     x0, y0, x1, y1 = rect
     tol = 1e-9 * max(x1 - x0, y1 - y0)
     names = f.boundary.edge_names()
-    mids = 0.5 * (poly + np.roll(poly, -1, axis=0))
-    inside = dem_region.contains(mids, margin=tol)
-    ends = np.flatnonzero(inside)
+    sides = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
+    ends = np.flatnonzero(end_pieces(sides, Region2D(poly), dem_region,
+                                     2.0 * float(pk.radii.max()), tol))
     if len(ends) != 1:
         return None
     k = int(ends[0])
