@@ -87,13 +87,16 @@ def demfem(fem_poly, dem_poly, *, packing="square", r=0.0125, size=0.025, nu=0.0
     return build_demfem(_model(sub, nu), "sub")
 
 
-def column(*, W=0.5, H=0.5, y_f=0.35, y_e=0.45, **kw):
-    """FEM zone ``[0, W] x [y_f, H]`` on top of discs in ``[0, W] x [0, y_e]``; pressure P on
-    top, roller base (``[null, 0]``), the FEM zone's left side a symmetry plane."""
+def column(*, W=0.5, H=0.5, y_f=0.35, y_e=0.45, flush=0.0, **kw):
+    """FEM zone ``[0, W] x [y_f, H]`` on top of discs in ``[-flush, W + flush] x [0, y_e]``;
+    pressure P on top, roller base (``[null, 0]``), the FEM zone's left side a symmetry
+    plane.  ``flush = r`` for a hexagonal lattice puts its material flush with the FEM
+    zone's sides (see :func:`test_hexagonal_lattice_material_ends_at_its_edge_centres`)."""
     conditions = [{"on": "base", "displacement": [None, 0.0]},
                   {"on": "fleft", "displacement": [0.0, None]},
                   {"on": "top", "pressure": P}]
-    return demfem([[0, y_f], [W, y_f], [W, H], [0, H]], [[0, 0], [W, 0], [W, y_e], [0, y_e]],
+    a, b = -flush, W + flush
+    return demfem([[0, y_f], [W, y_f], [W, H], [0, H]], [[a, 0], [b, 0], [b, y_e], [a, y_e]],
                   fem_names=["fem_end", "fright", "top", "fleft"],
                   dem_names=["base", "dright", "dem_end", "dleft"],
                   conditions=conditions, **kw)
@@ -159,58 +162,82 @@ def test_square_column_with_elements_finer_than_the_discs():
 
 
 @functools.cache
-def hex_lattice_modulus(nu: float) -> float:
-    """Axial modulus of a hexagonal-lattice column 0.5 m wide (r = 0.0125 m) measured on a
-    pure-DEM column 1 m high (``type: dem``, roller base, left side a symmetry plane,
-    pressure P on top): the width-averaged strain between two rows 0.4 m apart in the
-    middle, far from both ends."""
+def hex_lattice_modulus(nu: float, flush: bool = False, pinned: bool = True) -> float:
+    """Axial modulus of a hexagonal-lattice column (r = 0.0125 m) measured on a pure-DEM
+    column 1 m high (``type: dem``, roller base, pressure P on top, the left side a
+    symmetry plane unless ``pinned`` is False): the strain between two rows 0.39 m apart
+    in the middle, far from both ends, averaged over the row.
+
+    The region is ``[0, 0.5]`` wide, or with ``flush`` ``[-r, 0.5 + r]``; the modulus is
+    the top's force per unit width of the lattice's material, which ends at the centres
+    of the edge discs (``[r, 0.5 - r]``, or with ``flush`` ``[0, 0.5]``)."""
     r = 0.0125
+    a, b = (-r, 0.5 + r) if flush else (0.0, 0.5)
     sub = {"type": "dem", "material": "rock",
-           "region": {"polygon": [[0, 0], [0.5, 0], [0.5, 1.0], [0, 1.0]],
+           "region": {"polygon": [[a, 0], [b, 0], [b, 1.0], [a, 1.0]],
                       "names": ["base", "right", "top", "left"]},
            "packing": {"kind": "hexagonal", "radius": r},
            "bonds": {"kn": "auto", "kt": "auto"},
            "damping": {"kind": "local", "coefficient": 0.7},
            "quasi_static": {"tolerance": 1e-9},
            "conditions": [{"on": "base", "displacement": [None, 0.0]},
-                          {"on": "left", "displacement": [0.0, None]},
-                          {"on": "top", "pressure": P}]}
+                          {"on": "top", "pressure": P}]
+           + ([{"on": "left", "displacement": [0.0, None]}] if pinned else [])}
     setup = build_dem(_model(sub, nu), "sub")
     setup.sim.prescribe(setup.prescribed, 0.0)
     run_to_equilibrium(setup.sim, 1e-8, max_steps=200_000)
     d = setup.sim.discs
     ys = r + np.arange(8, 28, 18) * SQ3 * r  # rows 8 and 26 (same parity), 0.39 m apart
     u = [d.u[np.abs(d.x0[:, 1] - y) < 1e-9, 1].mean() for y in ys]
-    return float(P * (ys[1] - ys[0]) / (u[0] - u[1]))
+    material = (b - a) - 2 * r
+    return float(P * (b - a) / material * (ys[1] - ys[0]) / (u[0] - u[1]))
 
 
 @pytest.mark.parametrize("nu", [0.0, 0.2])
 def test_hexagonal_lattice_column_modulus(nu):
-    """Rows of 20 and 19 discs alternate across the 0.5 m width, so 19 cells carry the
-    load between two rows where the infinite lattice has 20 per 0.5 m: the column's
-    modulus is 19/20 of the calibrated continuum's E' = E / (1 - nu^2).  This is the DEM
-    reference of the coupled hexagonal column below."""
+    """Rows of 20 and 19 discs alternate across the 0.5 m width: the bonds between two
+    rows sit at spacing r from 1.5 r to 0.5 - 1.5 r, each carrying a width r, so the
+    lattice's material spans ``[r, 0.5 - r]``, 19/20 of the width: the column's modulus
+    per unit of the region's width is 19/20 of the calibrated E' = E / (1 - nu^2), and
+    per unit of its material's width E' itself."""
     Ep, _ = plane_strain_moduli(nu)
-    assert hex_lattice_modulus(nu) == pytest.approx(Ep * 19 / 20, rel=2e-3)
+    assert hex_lattice_modulus(nu) == pytest.approx(Ep, rel=2e-3)
 
 
-def hex_segment(setup, nu: float):
+def test_hexagonal_lattice_material_ends_at_its_edge_centres():
+    """A region a radius wider on each side (``[-r, 0.5 + r]``: rows of 21 and 20 discs)
+    puts the material on ``[0, 0.5]``: at nu = 0 (kt = kn, where the affine field balances
+    even the free edge discs) its modulus over that width is E to 1e-4.  At nu = 0.2
+    (kt < kn) a free edge is not balanced by the affine field (an edge disc of a row of
+    21 balances laterally at nu = 3 (kn - kt) / (5 kn + 3 kt), the bulk lattice at
+    (kn - kt) / (3 kn + kt)): with both sides free the column is softer than E' (measured
+    0.3%), with the left side a symmetry plane within 0.1%."""
+    Ep0, _ = plane_strain_moduli(0.0)
+    Ep2, _ = plane_strain_moduli(0.2)
+    assert hex_lattice_modulus(0.0, flush=True, pinned=False) == pytest.approx(Ep0, rel=1e-4)
+    assert hex_lattice_modulus(0.2, flush=True) == pytest.approx(Ep2, rel=1e-3)
+    free = hex_lattice_modulus(0.2, flush=True, pinned=False) / Ep2
+    assert 0.99 < free < 0.999
+
+
+def _rows(r):
+    return r + np.arange(round(1.0 / (SQ3 * r))) * SQ3 * r
+
+
+def hex_segment(setup, r: float, E_D: float, nu: float):
     """Coupled hexagonal column: (measured, reference) shortening from the disc row next to
     y = 0.2 (in the DEM-only part, 0.15 below the FEM zone's end) to the top.
 
-    Reference: over ``[y_a, y_f]`` the lattice's own modulus E_D (the pure-DEM column's,
-    :func:`hex_lattice_modulus`); over the overlap the two in parallel,
-    ``alpha E_D + (1 - alpha) E'`` with alpha linear from 1 at the FEM zone's end y_f to
-    0 where the lattice's material ends, ``y_m`` = the last row + half a row spacing (the
-    discs do not reach the DEM region's end: the hexagonal rows leave a sliver); above
-    ``y_m`` the FEM alone, E'.  Only the segment is compared: the discs' bottom row is
-    anchored at the base by half-length bonds, which the pure-DEM column (held at the disc
-    centres) does not have."""
-    r = 0.0125
+    Reference: over ``[y_a, y_f]`` the lattice's own modulus ``E_D`` (per unit width of the
+    FEM zone); over the overlap the two in parallel, ``alpha E_D + (1 - alpha) E'`` with
+    alpha linear from 1 at the FEM zone's end y_f to 0 where the lattice's material ends,
+    ``y_m`` = the last row + half a row spacing (the discs do not reach the DEM region's
+    end: the hexagonal rows leave a sliver); above ``y_m`` the FEM alone, E'.  Only the
+    segment is compared: the discs' bottom row is anchored at the base by half-length
+    bonds, which the pure-DEM column (held at the disc centres) does not have."""
     hrow = SQ3 * r
     Ep, _ = plane_strain_moduli(nu)
-    E_D = hex_lattice_modulus(nu)
-    rows = r + np.arange(40) * hrow
+    rows = _rows(r)
     ja = int(np.argmin(np.abs(rows - 0.2))) // 2 * 2
     # the FEM zone's end as built (the builder moves it between two rows of discs)
     y_a, y_f, H = rows[ja], setup.fem_region.bounds()[1], 0.5
@@ -221,47 +248,63 @@ def hex_segment(setup, nu: float):
     return row_mean(setup, y_a) - top_displacement(setup), reference
 
 
-@pytest.mark.xfail(strict=True, reason="not the affine ghost forces any more: with the "
-                   "consistent weights (uniform strains pass the overlap exactly, see the "
-                   "patch tests) the coupled segment still reads 0.62% (nu = 0) and 0.98% "
-                   "(nu = 0.2) too compliant (0.68% and 1.03% with the midpoint weights); at "
-                   "nu = 0 the discs' part below the FEM zone is 1.2% more compliant than the "
-                   "lattice's modulus, worst in the row pair across the FEM zone's end, and "
-                   "the FEM-only part 0.3% stiffer (the overlap itself within 0.1%); the "
-                   "cause is not settled (a suspect: the lattice, 19/20 of E' over the width, "
-                   "and the FEM strain differently under one stress and the tie makes them "
-                   "meet); see test_hexagonal_overlap_error_falls_with_the_particle_size")
-@pytest.mark.parametrize("nu", [0.0, 0.2])
-def test_hexagonal_column_has_the_compliance_of_its_parts(nu):
-    """Hexagonal lattice (nu = 0 and 0.2, plane strain): the coupled column's shortening
-    above a DEM row equals the pure-DEM lattice's over the DEM-only part plus the
-    weighted mixture over the overlap plus the FEM's above it (see :func:`hex_segment`),
-    within 0.1%."""
-    setup = solved_column(packing="hexagonal", r=0.0125, size=0.025, nu=nu)
-    measured, reference = hex_segment(setup, nu)
+def test_hexagonal_column_flush_has_the_compliance_of_the_homogeneous_column():
+    """Hexagonal lattice, nu = 0, its material flush with the FEM zone (region ``[-r, 0.5 +
+    r]``, FEM zone ``[0, 0.5]``): lattice and FEM are then the same homogeneous column
+    (modulus E over the same width, test above), so the shortening above a disc row in
+    the DEM-only part must be ``p (H - y) / E``, within 0.1% (measured 0.03%).  The
+    weights are made consistent (the FEM zone's sides, a radius inside the DEM region,
+    are shared boundaries, not ends)."""
+    r = 0.0125
+    setup = solved_column(packing="hexagonal", r=r, size=0.025, flush=r)
+    assert any(n.startswith("overlap: bridging weights made consistent")
+               for n in setup.system.notes), setup.system.notes
+    rows = _rows(r)
+    for y in rows[[4, 8, 10]]:
+        measured = row_mean(setup, y) - top_displacement(setup)
+        assert measured / (P * (0.5 - y) / E) == pytest.approx(1.0, rel=1e-3), y
+
+
+def test_hexagonal_column_flush_has_the_compliance_of_its_parts():
+    """nu = 0.2, flush as above: the lattice with both sides free is itself softer than E'
+    (its free edges, test above), so the reference is its parts (:func:`hex_segment`, with
+    the pure-DEM modulus of the same free-sided column): within 0.1% (measured 0.04%)."""
+    r = 0.0125
+    setup = solved_column(packing="hexagonal", r=r, size=0.025, nu=0.2, flush=r)
+    E_D = hex_lattice_modulus(0.2, flush=True, pinned=False)
+    measured, reference = hex_segment(setup, r, E_D, 0.2)
     assert measured / reference == pytest.approx(1.0, rel=1e-3)
 
 
+@pytest.mark.parametrize("nu", [0.0, 0.2])
+def test_hexagonal_column_not_flush_is_softer_by_its_bare_strips(nu):
+    """The same lattice in a region as wide as the FEM zone: its material ends a radius
+    inside the zone's sides, so two strips of the overlap r wide carry the FEM's share
+    ``1 - alpha`` alone, and the load of the FEM-only part's strips must turn into the
+    narrower lattice.  Against its parts (the lattice's own modulus) the column is more
+    compliant by about as much as a continuum of the two geometries solved by fine
+    elements (``benchmarks/hex_column_continuum.py``: 0.39% at nu = 0, 0.49% at nu = 0.2;
+    measured here 0.63% and 0.75%):
+    between 0.2% and 1.5%, and the builder says so."""
+    r = 0.0125
+    setup = solved_column(packing="hexagonal", r=r, size=0.025, nu=nu)
+    assert any("beyond the hexagonal lattice's material" in n for n in setup.system.notes), \
+        setup.system.notes
+    E_D = hex_lattice_modulus(nu, pinned=False) * 19 / 20  # free sides, as coupled
+    measured, reference = hex_segment(setup, r, E_D, nu)
+    assert 0.002 < measured / reference - 1 < 0.015
+
+
 def test_hexagonal_overlap_error_falls_with_the_particle_size():
-    """Whatever the hexagonal column's error is, it is the overlap's discretisation: with
+    """The not-flush column's excess compliance is its bare strips', a radius wide: with
     the same overlap and discs of half the radius (and elements to match) it must fall,
-    by at least half, and stay under 1% at r = 0.0125."""
+    by at least half, and stay under 1% at r = 0.0125 (nu = 0, where the lattice's
+    modulus per unit width of its region is E (n - 1) / n exactly, n discs to a row)."""
     errors = []
     for r, size in [(0.0125, 0.025), (0.00625, 0.0125)]:
         setup = solved_column(packing="hexagonal", r=r, size=size)
-        hrow = SQ3 * r
-        rows = r + np.arange(200) * hrow
-        ja = int(np.argmin(np.abs(rows - 0.2))) // 2 * 2
-        # the FEM zone's end as built (the builder moves it between two rows of discs)
-        y_a, y_f, H = rows[ja], setup.fem_region.bounds()[1], 0.5
-        y_m = rows[rows <= 0.45 - r + 1e-12].max() + hrow / 2
         n = round(0.5 / (2 * r))
-        E_D = E * (n - 1) / n  # the lattice's modulus, as measured above for r = 0.0125
-        L_o = y_m - y_f
-        overlap = quad(lambda y, E_D=E_D, L_o=L_o, y_m=y_m, y_f=y_f: 1.0 / (
-            E_D * (y_m - y) / L_o + E * (y - y_f) / L_o), y_f, y_m)[0]
-        reference = P * ((y_f - y_a) / E_D + overlap + (H - y_m) / E)
-        measured = row_mean(setup, y_a) - top_displacement(setup)
+        measured, reference = hex_segment(setup, r, E * (n - 1) / n, 0.0)
         errors.append(abs(measured / reference - 1))
     assert errors[0] < 1e-2
     assert errors[1] < 0.5 * errors[0], errors

@@ -43,11 +43,11 @@ from bemdem.dem.packing import Region2D
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import FemMesh
 
-__all__ = ["Bridging", "Consistency", "affine_consistency", "end_pieces",
+__all__ = ["Bridging", "Consistency", "affine_consistency", "boundary_pieces", "end_pieces",
            "natural_coordinates", "shape_functions", "tie_operator"]
 
 
-def _boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
+def boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
     """Straight pieces [m, 2, 2] (start, end) along the region's boundary curves, at most
     ``spacing`` long (chords of the circles of an annulus)."""
     out = []
@@ -145,8 +145,8 @@ class Bridging:
         scale = max(self.dem._scale(), self.fem._scale())
         h = self.spacing or 1e-3 * scale
         tol = 1e-7 * scale
-        sd = _boundary_pieces(self.dem, h)
-        sf = _boundary_pieces(self.fem, h)
+        sd = boundary_pieces(self.dem, h)
+        sf = boundary_pieces(self.fem, h)
         probe = 0.0 if self.particles is None else 2.0 * float(np.max(self.particles[1]))
         dem_end = sd[end_pieces(sd, self.dem, self.fem, probe, tol)]
         fem_end = sf[end_pieces(sf, self.fem, self.dem, probe, tol)]

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from bemdem.dem.bonds import Bonds
 from bemdem.dem.calibrate import Calibration
@@ -29,7 +30,7 @@ from bemdem.demfem.insitu import (
     strain_of,
     wall_offset,
 )
-from bemdem.demfem.overlap import end_pieces
+from bemdem.demfem.overlap import boundary_pieces, end_pieces
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import (
@@ -275,8 +276,8 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
     from dataclasses import replace
 
     opening = _opening(spec, label)
-    ring = _outline(opening)
     scale = dem_region._scale()
+    ring = boundary_pieces(opening, 0.004 * scale)[:, 0]
     outside = ~dem_region.contains(ring, margin=1e-9 * scale)
     if np.any(outside):
         p = ring[np.flatnonzero(outside)[0]]
@@ -299,16 +300,41 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
     return replace(pk, positions=pk.positions[keep], radii=pk.radii[keep]), kept, exc
 
 
-def _outline(region: Region2D, n: int = 256) -> np.ndarray:
-    """Points along a region's outer boundary."""
-    if region.circle is not None:
-        cx, cy, _, rout = region.circle
-        th = 2 * np.pi * np.arange(n) / n
-        return np.column_stack([cx + rout * np.cos(th), cy + rout * np.sin(th)])
-    ring = region.outer
-    seg = np.roll(ring, -1, axis=0) - ring
-    s = np.linspace(0, 1, 16, endpoint=False)
-    return (ring[:, None, :] + s[None, :, None] * seg[:, None, :]).reshape(-1, 2)
+def _flush_note(bridging: Bridging, pk: Packing, label: str) -> str | None:
+    """A note when the FEM zone's side runs past a hexagonal lattice's material in the
+    overlap.
+
+    Across its rows a hexagonal lattice's material ends at the centres of its edge discs
+    (rows of n and n - 1 discs alternate: the bonds between two rows carry a width r
+    each from the first centre to the last), a radius inside its region.  An FEM zone's
+    side flush with the DEM region then has a strip r wide of the overlap that carries
+    the FEM's share ``1 - alpha`` alone (a column 0.5 m wide with discs of 0.0125 m read
+    0.6% more compliant than its parts); a DEM region a radius wider makes the two flush.
+    """
+    if pk.kind != "hexagonal" or bridging.kind == "none":
+        return None
+    fem, dem = bridging.fem, bridging.dem
+    r = float(pk.radii.max())
+    pieces = boundary_pieces(fem, 0.25 * r)
+    t = pieces[:, 1] - pieces[:, 0]
+    mid = pieces.mean(axis=1)
+    side = (np.abs(t[:, 0]) <= 1e-9 * np.linalg.norm(t, axis=1)) & \
+        dem.contains(mid, margin=-bridging._tol) & ~bridging.is_fem_end(pieces)
+    if not side.any():
+        return None
+    _, i = cKDTree(pk.positions).query(mid[side])
+    bare = np.abs(pk.positions[i, 0] - mid[side, 0])
+    if bare.min() <= 0.5 * r:
+        return None
+    xs = np.unique(np.round(mid[side][bare > 0.5 * r, 0], 9))
+    where = ("side at x = " if len(xs) == 1 else "sides at x = ") + \
+        ", ".join(f"{x:.6g}" for x in xs)
+    verb = "lies" if len(xs) == 1 else "lie"
+    return (f"{label}: the FEM zone's {where} m {verb} {bare.min():.3g} m beyond the hexagonal "
+            "lattice's material in the overlap (across its rows the lattice ends at the "
+            "centres of its edge discs): there the FEM's share carries alone and the coupled "
+            f"body is softer; a DEM region wider by {bare.min():.3g} m "
+            f"{'on that side' if len(xs) == 1 else 'on those sides'} makes them flush")
 
 
 def _edge_nodes(mesh: FemMesh, edge) -> np.ndarray:
@@ -436,6 +462,9 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
                             particles=(pk.positions, pk.radii))
     except ModelError as exc:
         raise ModelError(f"{label}.overlap: {exc}") from None
+    flush = _flush_note(bridging, pk, label)
+    if flush:
+        pk_notes.append(flush)
     elastic = Elastic(float(mat.E), float(mat.nu), model.plane)
     sigma0 = np.array([float(model.insitu_stress.sxx), float(model.insitu_stress.syy),
                        float(model.insitu_stress.sxy)])
