@@ -13,6 +13,7 @@ import pytest
 
 from bemdem.dem.bonds import Bonds, ContactLaw
 from bemdem.dem.calibrate import lattice_calibration
+from bemdem.dem.driver import run_to_equilibrium
 from bemdem.dem.packing import Region2D, hexagonal_lattice, square_lattice
 from bemdem.dem.simulation import Damping, Simulation
 from bemdem.dem.state import Discs
@@ -195,3 +196,79 @@ def test_no_disc_is_left_hanging_by_one_bond():
     n_b = np.bincount(np.concatenate([kept.i, kept.j]), minlength=int(keep.sum()))
     assert n_b[~edge[keep]].min() >= 2
     assert np.abs(support.sum(axis=0)).max() < 1e-9 * np.abs(support).max()
+
+
+def _random_prestrained(seed=2, stress=(-5e6, -1e7, 0.0), half=1.0):
+    from bemdem.dem.calibrate import calibrate
+    from bemdem.dem.packing import random_packing
+
+    region = Region2D(half * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]))
+    pk = random_packing(region, 0.03, 0.05, seed=seed)
+    mat = Elastic(1e10, 0.2, "strain")
+    cal = calibrate("random", mat.E, mat.nu, 1.0, "strain", 0.03, 0.05)
+    bonds = Bonds.from_packing(pk.positions, pk.radii, cal.kn, cal.kt, 0.05 * 0.03)
+    eps = strain_of(stress, mat)
+    held = np.abs(pk.positions).max(axis=1) > half - 0.15
+    return pk, bonds, cal, eps, held
+
+
+def test_relaxed_prestrain_is_the_dynamic_equilibrium():
+    """A random packing's affine pre-strain does not balance disc by disc; the static solve
+    of :func:`relax_prestrain` (edge band held) must be the state the damped DEM comes to
+    rest in with the same band held (to 1e-4 of the largest displacement: a stress of
+    0.1 MPa, so that the bonds' geometric non-linearity, of the order of the strain, stays
+    below; at 10 MPa it is 2e-3), and on a lattice it is zero (the affine state is in
+    balance)."""
+    from bemdem.demfem.insitu import relax_prestrain
+
+    pk, bonds, cal, eps, held = _random_prestrained(stress=(-5e4, -1e5, 0.0), half=0.5)
+    u = relax_prestrain(pk.positions, pk.radii, bonds, eps, held)
+    assert np.all(u[held] == 0.0)
+    scale = np.abs(u[:, :2]).max()
+    assert scale > 1e-9  # a random packing does move
+    discs = Discs.from_packing(pk.positions, pk.radii, 2600.0)
+    discs.fix[held] = 1
+    prestrain_bonds(discs.x0, bonds, eps)
+    sim = Simulation(discs, bonds, ContactLaw(cal.kn, cal.kt), Damping("local", 0.7))
+    run_to_equilibrium(sim, 1e-8, max_steps=200_000)
+    assert np.abs(discs.u - u[:, :2]).max() < 1e-4 * scale
+    assert np.abs(discs.theta - u[:, 2]).max() < 1e-4 * scale / 0.03
+    lat, lbonds, _, mat, lpk = _lattice("hexagonal", 0.2)
+    ledge = np.abs(lpk.positions).max(axis=1) > 0.85
+    ul = relax_prestrain(lpk.positions, lpk.radii, lbonds, strain_of((-5e6, -1e7, 0.0), mat),
+                         ledge)
+    assert np.abs(ul).max() < 1e-12 * 0.05
+
+
+def test_relaxed_support_is_what_the_removed_discs_passed_on():
+    """With the relaxed state the removed discs were each in balance, so the cut bonds'
+    forces on them sum to zero before any correction (the affine state leaves a net force),
+    and on the wall they are the forces of that state: the support's first moment
+    ``sum F x^T`` is the removed body's stress integral, which for the relaxed state is
+    within the packing's scatter of ``sigma_0`` times the opening's area, where the affine
+    state's is the stiffer (Voigt) response."""
+    from bemdem.demfem.insitu import _cut_forces, relax_prestrain
+
+    pk, bonds, cal, eps, held = _random_prestrained()
+    opening = Region2D.annulus((0.0, 0.0), 0.0, 0.4)
+    u = relax_prestrain(pk.positions, pk.radii, bonds, eps, held)
+    inside = opening.contains(pk.positions)
+    cut = inside[bonds.i] != inside[bonds.j]
+    sign = np.where(inside[bonds.i[cut]], 1.0, -1.0)[:, None]  # force on the removed end
+    moments = {}
+    for name, relaxed in (("affine", None), ("relaxed", u)):
+        f = _cut_forces(pk.positions, pk.radii, bonds, cut, eps, relaxed) * sign
+        fmax = np.abs(f).max()
+        net = np.abs(f.sum(axis=0)).max()
+        if name == "relaxed":
+            assert net < 1e-8 * fmax
+        else:
+            assert net > 1e-4 * fmax
+        # on the wall (the kept end), at the wall discs' centres
+        wall = np.where(inside[bonds.i[cut]], bonds.j[cut], bonds.i[cut])
+        moments[name] = -np.einsum("bi,bj->ij", f, pk.positions[wall])
+    keep, kept, wall, support = excavate(pk.positions, pk.radii, bonds, opening, eps,
+                                         keep=held, relaxed=u)
+    assert np.abs(support.sum(axis=0)).max() < 1e-9 * np.abs(support).max()
+    ratio_aff = np.diag(moments["affine"]) / np.diag(moments["relaxed"])
+    assert np.all(ratio_aff > 1.03), ratio_aff

@@ -36,6 +36,7 @@ from bemdem.errors import ModelError
 
 __all__ = [
     "Calibration",
+    "network_stiffness",
     "target_lame",
     "lattice_calibration",
     "lattice_moduli",
@@ -149,16 +150,29 @@ def lattice_calibration(kind: str, E: float, nu: float, thickness: float = 1.0,
                        lattice_moduli(kind, kn, kt, thickness, plane))
 
 
-def _stiffness(pos, radii, pairs, kn, kt):
-    """Sparse linearised stiffness ``[3n, 3n]`` of the bond network (u_x, u_y, theta)."""
+def network_stiffness(pos, radii, pairs, kn, kt):
+    """Sparse linearised stiffness ``[3n, 3n]`` of the bond network (u_x, u_y, theta).
+
+    Each bond ``(i, j)`` with unit normal ``n`` (from i to j) and ``t = (-n_y, n_x)``
+    stretches by ``g_n . u_e = n . (u_j - u_i)`` and slides by ``g_t . u_e = t . (u_j -
+    u_i) - l_i theta_i - l_j theta_j`` over its dofs ``u_e = (u_i, u_j, theta_i,
+    theta_j)``, with the lever arms of the contact point that splits the branch ``d`` in
+    the ratio of the radii, ``l_i = d r_i / (r_i + r_j)``, ``l_j = d - l_i`` (as the DEM's
+    kernels do; ``r_i`` for touching discs); its stiffness is ``k_n g_n g_n^T + k_t g_t
+    g_t^T``.  ``kn``, ``kt``: scalars or one value per bond.  Returns ``(K, g_n [b, 6],
+    g_t [b, 6], dofs [b, 6])``."""
     i, j = pairs[:, 0], pairs[:, 1]
     d = pos[j] - pos[i]
-    n = d / np.linalg.norm(d, axis=1)[:, None]
+    dist = np.linalg.norm(d, axis=1)
+    n = d / dist[:, None]
     t = np.column_stack([-n[:, 1], n[:, 0]])
     b = len(i)
     dofs = np.column_stack([3 * i, 3 * i + 1, 3 * j, 3 * j + 1, 3 * i + 2, 3 * j + 2])
     gn = np.column_stack([-n, n, np.zeros((b, 2))])
-    gt = np.column_stack([-t, t, -radii[i], -radii[j]])
+    li = dist * radii[i] / (radii[i] + radii[j])
+    gt = np.column_stack([-t, t, -li, -(dist - li)])
+    kn = np.asarray(kn, float)[..., None, None]
+    kt = np.asarray(kt, float)[..., None, None]
     ke = kn * gn[:, :, None] * gn[:, None, :] + kt * gt[:, :, None] * gt[:, None, :]
     rows = np.repeat(dofs, 6, axis=1).ravel()
     cols = np.tile(dofs, (1, 6)).ravel()
@@ -184,7 +198,7 @@ def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float
     pairs = np.asarray(pairs, np.int64)
     if len(pairs) == 0:
         raise ModelError("the packing has no bonds")
-    K, gn, gt, dofs = _stiffness(pos, r, pairs, kn, kt)
+    K, gn, gt, dofs = network_stiffness(pos, r, pairs, kn, kt)
     layer = 4 * r.max() if layer is None else layer
     lo, hi = pos.min(axis=0), pos.max(axis=0)
     edge = np.any((pos - lo < layer) | (hi - pos < layer), axis=1)

@@ -35,7 +35,7 @@ from bemdem.errors import ModelError
 from bemdem.fem.explicit import d_matrix
 
 __all__ = ["Excavation", "strain_of", "affine_bond_forces", "prestrain_bonds", "excavate",
-           "rebase", "boundary_distance", "wall_offset"]
+           "rebase", "boundary_distance", "wall_offset", "relax_prestrain"]
 
 
 def strain_of(stress, material: Elastic) -> np.ndarray:
@@ -79,6 +79,66 @@ def prestrain_bonds(positions, bonds: Bonds, strain) -> None:
     bonds.d0[intact] = (d - dn)[intact]
     bonds.ft[intact] = ft[intact]
     bonds.c0[intact] = np.maximum(-dn, 0.0)[intact]
+
+
+def relax_prestrain(positions, radii, bonds: Bonds, strain, held) -> np.ndarray:
+    """The displacements ``[n, 3]`` (u_x, u_y, theta) at which the pre-strained bonds balance
+    every disc not ``held`` (held discs stay put), by one linear static solve.
+
+    With the affine pre-strain forces ``f_n = k_n n . delta``, ``f_t = k_t t . delta``
+    (:func:`prestrain_bonds`) and the bond network's linear stiffness ``K``
+    (:func:`bemdem.dem.calibrate.network_stiffness`), the free dofs solve
+
+        K_ff u_f = -sum_b (g_n f_n + g_t f_t)_f .
+
+    On a calibrated lattice the right-hand side vanishes in the bulk.  A random packing's
+    affine forces do not balance disc by disc and are stiffer than its relaxed response
+    (the Voigt bound: their Love-Weber stress was measured 8% and 15% above ``sigma_0`` in
+    x and y for radii 0.07 to 0.12 m under sigma_0 = (-5, -10) MPa), so forces read off the
+    affine state would overstate what a cut passes on.  A small shift (1e-12 of the mean
+    diagonal) keeps clusters with no held disc determinate.
+    """
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import spsolve
+
+    from bemdem.dem.calibrate import network_stiffness
+
+    pos = np.asarray(positions, float)
+    n = len(pos)
+    u = np.zeros((n, 3))
+    if bonds.n == 0:
+        return u
+    intact = np.flatnonzero(bonds.state == 0)
+    i, j = bonds.i[intact], bonds.j[intact]
+    kn, kt = bonds.kn[intact], bonds.kt[intact]
+    K, gn, gt, dofs = network_stiffness(pos, np.asarray(radii, float),
+                                        np.column_stack([i, j]), kn, kt)
+    fn, ft, _, _, _, _ = _affine(pos, i, j, kn, kt, strain)
+    F = np.zeros(3 * n)
+    np.add.at(F, dofs, gn * fn[:, None] + gt * ft[:, None])
+    free = np.ones((n, 3), bool)
+    free[np.asarray(held, bool)] = False
+    free = np.flatnonzero(free.ravel())
+    Kff = K[free][:, free].tocsc()
+    shift = 1e-12 * float(np.mean(Kff.diagonal())) if Kff.shape[0] else 0.0
+    uf = spsolve(Kff + shift * identity(Kff.shape[0], format="csc"), -F[free])
+    u.ravel()[free] = uf
+    return u
+
+
+def _cut_forces(pos, radii, bonds: Bonds, cut, strain, relaxed):
+    """Force [c, 2] on the first disc of each cut bond: the affine pre-strain force, plus
+    the bond's linear response to the ``relaxed`` displacements [n, 3] if given."""
+    ci, cj = bonds.i[cut], bonds.j[cut]
+    kn, kt = bonds.kn[cut], bonds.kt[cut]
+    fn, ft, n, t, d, _ = _affine(pos, ci, cj, kn, kt, strain)
+    if relaxed is not None and len(ci):
+        du = relaxed[cj, :2] - relaxed[ci, :2]
+        li = d * radii[ci] / (radii[ci] + radii[cj])
+        fn = fn + kn * np.einsum("bk,bk->b", n, du)
+        ft = ft + kt * (np.einsum("bk,bk->b", t, du)
+                        - li * relaxed[ci, 2] - (d - li) * relaxed[cj, 2])
+    return fn[:, None] * n + ft[:, None] * t
 
 
 @dataclass
@@ -148,7 +208,8 @@ def wall_offset(positions, bonds: Bonds, opening: Region2D, spacing: float) -> f
 
 
 def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
-             weight=None, offset: float = 0.0, keep: np.ndarray | None = None
+             weight=None, offset: float = 0.0, keep: np.ndarray | None = None,
+             relaxed: np.ndarray | None = None
              ) -> tuple[np.ndarray, Bonds, np.ndarray, np.ndarray]:
     """Remove the discs whose centres lie in ``opening`` deeper than ``offset`` (m, see
     :func:`wall_offset`), and then every disc left hanging by fewer than two bonds (a
@@ -157,9 +218,10 @@ def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
     discs never removed that way (tied to the FEM zone, say).
 
     Returns ``(keep [n] bool, bonds of the kept discs renumbered, wall [k] new ids,
-    support [k, 2])``: the support is the sum, on each wall disc, of the affine
-    pre-strain forces of the bonds cut (``weight(points)`` the bridging weight of a bond at
-    its midpoint, 1 by default).
+    support [k, 2])``: the support is the sum, on each wall disc, of the pre-strain forces
+    of the bonds cut, in the state of the ``relaxed`` displacements [n, 3] of the whole
+    packing (:func:`relax_prestrain`; the affine state if None), times ``weight(points)``,
+    the bridging weight of a bond at its midpoint (1 by default).
 
     Raises
     ------
@@ -186,7 +248,7 @@ def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
     index = np.cumsum(keep) - 1
     cut = inside[bonds.i] != inside[bonds.j]
     ci, cj = bonds.i[cut], bonds.j[cut]
-    f_i = affine_bond_forces(pos, ci, cj, bonds.kn[cut], bonds.kt[cut], strain)
+    f_i = _cut_forces(pos, np.asarray(radii, float), bonds, cut, strain, relaxed)
     if weight is not None and len(ci):
         f_i = f_i * np.asarray(weight(0.5 * (pos[ci] + pos[cj])), float)[:, None]
     wall_old = np.where(keep[ci], ci, cj)
@@ -194,10 +256,10 @@ def excavate(positions, radii, bonds: Bonds, opening: Region2D, strain,
     wall_u, inv = np.unique(wall_old, return_inverse=True)
     support = np.zeros((len(wall_u), 2))
     np.add.at(support, inv, f_on_wall)
-    # on a lattice the removed discs were each in balance and the support sums to zero; in
-    # a random packing the affine pre-strain leaves them a net imbalance (1.4% of the
-    # support's largest force measured), which would load the rock mass as a whole: it is
-    # shared out evenly over the wall
+    # the removed discs were in balance, so the support sums to zero, but for what the
+    # bridging weights of cut bonds in the overlap and the affine state of a random
+    # packing (1.4% of the support's largest force) leave: that would load the rock mass
+    # as a whole, and is shared out evenly over the wall
     support -= support.mean(axis=0)
     kept = bonds.subset(~inside[bonds.i] & ~inside[bonds.j], index)
     return keep, kept, index[wall_u], support

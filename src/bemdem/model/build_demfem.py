@@ -27,6 +27,7 @@ from bemdem.demfem.insitu import (
     Excavation,
     excavate,
     prestrain_bonds,
+    relax_prestrain,
     strain_of,
     wall_offset,
 )
@@ -288,10 +289,13 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
         raise ModelError(f"{label}.excavation reaches into the FEM zone: the opening's wall "
                          "must be made of discs only")
     offset = wall_offset(pk.positions, bonds, opening, 2.0 * float(np.mean(pk.radii)))
+    tied = bridging.in_fem(pk.positions)
+    relaxed = None if pk.kind in ("square", "hexagonal") else relax_prestrain(
+        pk.positions, pk.radii, bonds, strain0, tied)
     try:
         keep, kept, wall, support = excavate(pk.positions, pk.radii, bonds, opening, strain0,
                                              weight=bridging.alpha, offset=offset,
-                                             keep=bridging.in_fem(pk.positions))
+                                             keep=tied, relaxed=relaxed)
     except ModelError as exc:
         raise ModelError(f"{label}.excavation: {exc}") from None
     ex = spec.excavation
