@@ -146,14 +146,14 @@ def test_square_column_has_the_compliance_of_the_homogeneous_column(r, size):
     assert strain / (P / E) == pytest.approx(1.0, rel=5e-4)
 
 
-@pytest.mark.xfail(strict=True, reason="elements finer than the particle spacing: the FE "
-                   "nodes between tied discs are held only by the FEM's weight 1 - alpha; "
-                   "no consistent bridging weights are found for this mesh (the correction's "
-                   "Gauss-Newton does not converge, so the midpoint weights are kept) and the "
-                   "column reads 1.9% too compliant (r = 0.025, size 0.025; measured 1.86%)")
 def test_square_column_with_elements_finer_than_the_discs():
     """The same column with elements half the particle spacing (r = 0.025, size 0.025):
-    the physics (the homogeneous column's p H / E) does not depend on the mesh."""
+    the physics (the homogeneous column's p H / E) does not depend on the mesh.  (With
+    the discs tied to the FE field at their centres it read 1.86% too compliant: the FE
+    modes that vanish at the centres, nodes between two tied discs moving against the
+    discs' nodes, were held by the FEM's weight alone and a uniform strain's ghost forces
+    on them could not be removed; the discs are tied to the field's mean over their
+    cells.)"""
     setup = solved_column(packing="square", r=0.025, size=0.025)
     assert -top_displacement(setup) / P / (0.5 / E) == pytest.approx(1.0, rel=5e-4)
 

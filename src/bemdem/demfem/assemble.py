@@ -7,7 +7,12 @@ import numpy as np
 from bemdem.dem.bonds import Bonds, ContactLaw
 from bemdem.dem.simulation import Damping, Simulation
 from bemdem.dem.state import Discs
-from bemdem.demfem.overlap import Bridging, affine_consistency, tie_operator
+from bemdem.demfem.overlap import (
+    Bridging,
+    affine_consistency,
+    particle_cells,
+    tie_operator,
+)
 from bemdem.demfem.system import DemFemSystem
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
@@ -28,7 +33,8 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     Particle masses and inertias are multiplied by ``alpha`` at their centres, bond
     stiffnesses by ``alpha`` at the bond's midpoint, the FEM zone's stiffness integrand
     and masses by ``1 - alpha`` (Xiao & Belytschko 2004).  Particles whose centre lies in
-    the FEM zone are tied to it (except those flagged ``untied``, e.g. fixed anchors).
+    the FEM zone are tied to it (except those flagged ``untied``, e.g. fixed anchors), to
+    the FE field's mean over their cells (:func:`bemdem.demfem.overlap.tie_operator`).
     The FEM zone takes the DEM's local damping.
 
     A bond with an untied end keeps its full stiffness.  With ``consistent`` the weights
@@ -52,7 +58,12 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     if tied.size == 0:
         raise ModelError("no particle centre lies in the overlap of the DEM region and the "
                          "FEM zone; widen the overlap to a few particle diameters")
-    tie = tie_operator(mesh, x[tied])
+    real = np.ones(len(x), bool) if untied is None else ~untied
+    centres = np.flatnonzero(real)
+    own = np.searchsorted(centres, tied)
+    cells = particle_cells(x[tied], discs.radius[tied], x[centres], own,
+                           inside=bridging.in_dem)
+    tie = tie_operator(mesh, x[tied], cells)
     local = damping.coefficient if damping.kind == "local" else 0.0
     fem_kw = dict(damping=local, weight=bridging.fem_weight)
     notes = []

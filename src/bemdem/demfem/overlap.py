@@ -44,7 +44,7 @@ from bemdem.errors import ModelError
 from bemdem.fem.mesh import FemMesh
 
 __all__ = ["Bridging", "Consistency", "affine_consistency", "end_pieces",
-           "natural_coordinates", "shape_functions", "tie_operator"]
+           "natural_coordinates", "particle_cells", "shape_functions", "tie_operator"]
 
 
 def _boundary_pieces(region: Region2D, spacing: float) -> np.ndarray:
@@ -280,18 +280,113 @@ def shape_functions(mesh: FemMesh, points) -> tuple[np.ndarray, np.ndarray]:
     return elem, N
 
 
-def tie_operator(mesh: FemMesh, points) -> sp.csr_matrix:
-    """``N`` [m, nodes] with ``(N u)_p = sum_I N_I(x_p) u_I``; every point must lie in the
-    mesh (ModelError naming the first that does not)."""
+def outer_distance(mesh: FemMesh, bridging: Bridging, points) -> np.ndarray:
+    """Distance [m] from the points to the FEM zone's part of the union's outer boundary
+    (its boundary edges that are no end inside the DEM region); inf if there is none."""
+    from bemdem.fem.mesh import boundary_edges
+
+    p = np.atleast_2d(np.asarray(points, float))
+    be = boundary_edges(mesh)
+    outer = ~np.asarray(bridging.is_fem_end(mesh.nodes[be]), bool)
+    if not outer.any():
+        return np.full(len(p), np.inf)
+    return _Ends(mesh.nodes[be[outer]], np.zeros(int(outer.sum()))).distance(p)
+
+
+def _point_tie(mesh: FemMesh, points) -> tuple[sp.csr_matrix, np.ndarray]:
+    """``N`` [m, nodes] at the points and which points lie outside the mesh."""
     elem, N = shape_functions(mesh, points)
-    bad = np.flatnonzero(elem < 0)
-    if bad.size:
-        raise ModelError(f"point {np.asarray(points)[bad[0]].tolist()} of the overlap lies "
-                         f"outside the FEM mesh ({bad.size} point(s))")
     m, nen = N.shape
     rows = np.repeat(np.arange(m), nen)
-    return sp.csr_matrix((N.ravel(), (rows, mesh.elements[elem].ravel())),
-                         shape=(m, mesh.nodes.shape[0]))
+    cols = mesh.elements[np.maximum(elem, 0)].ravel()
+    return sp.csr_matrix((N.ravel(), (rows, cols)), shape=(m, mesh.nodes.shape[0])), elem < 0
+
+
+def particle_cells(x: np.ndarray, radius: np.ndarray, centres: np.ndarray,
+                   own: np.ndarray, inside=None, m: int = 12
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Sample points of the particles' cells, for :func:`tie_operator`.
+
+    The cell of particle ``p`` is its Voronoi cell among all the particles' centres (the
+    points nearer to ``x_p`` than to any other centre), within a square window of
+    half-side ``1.5 r_p`` (it holds the cell of a square lattice, corners at ``sqrt(2)
+    r``, and of a hexagonal one, ``2 r / sqrt(3)``), where ``inside(points)`` holds (the
+    particles' region: the cell of an edge particle ends with the material).  Sampled at
+    the midpoints of an ``m x m`` grid over the window (cell size ``r / 4`` for m = 12:
+    the midpoint rule is exact for the piecewise linear shape functions of elements whose
+    edges run on the grid lines, as aligned meshes of half a particle spacing do).
+
+    Parameters
+    ----------
+    x [k, 2], radius [k] : the particles whose cells are wanted
+    centres [n, 2] : all the particles' centres; own [k] : the index of each of ``x`` in
+        ``centres``
+    inside : optional callable ``points [q, 2] -> bool [q]``
+
+    Returns
+    -------
+    owner [q] : the particle (0..k-1) each sample belongs to; points [q, 2]
+    """
+    g = (np.arange(m) + 0.5) / m * 2.0 - 1.0
+    off = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    pts = (x[:, None, :] + 1.5 * radius[:, None, None] * off[None]).reshape(-1, 2)
+    owner = np.repeat(np.arange(len(x)), len(off))
+    _, nearest = cKDTree(centres).query(pts)
+    keep = nearest == np.asarray(own)[owner]
+    if inside is not None:
+        keep[keep] = inside(pts[keep])
+    return owner[keep], pts[keep]
+
+
+def tie_operator(mesh: FemMesh, points, cells: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> sp.csr_matrix:
+    """The tie ``T`` [m, nodes] of particles to the FE field, ``u_p = (T u)_p``; every
+    point must lie in the mesh (ModelError naming the first that does not).
+
+    Without ``cells``: the point tie ``T = N(x_p)``, ``u_p = sum_I N_I(x_p) u_I``.
+
+    With ``cells`` (``(owner, samples)`` of :func:`particle_cells`): the FE field's mean
+    over the particle's cell ``C_p``, corrected to reproduce linear fields exactly,
+
+        T_pI = N_I(x_p) + <N_I>_{C_p} - N_I(<x>_{C_p})
+
+    (``<.>`` the mean over the cell's samples; ``<x> = x_p`` for a lattice's cell, which
+    then gives the cell mean itself).  This is the tie of multipliers that are constant
+    on the particles' cells, the coarser of the two discretisations when the elements are
+    finer than the particles (the bridging domain's multiplier space should be the
+    coarse one: Xiao & Belytschko 2004, section 3; Ben Dhia & Rateau 2005 for the
+    Arlequin method).  The point tie does not see the FE modes that vanish at the
+    particles' centres but not on their cells (with elements of half a spacing, nodes
+    between two tied discs moving against the discs' nodes): they are held by the FEM's
+    weight ``1 - alpha`` alone, and a uniform strain's ghost forces on them cannot be
+    removed by a symmetric correction (a square column with elements of one radius read
+    1.9% too compliant).  Where a cell lies in one element (elements of a particle
+    spacing or more, the particle inside), the mean of the bilinear field over the
+    centrosymmetric cell is its value at the centre: the two ties agree.
+    """
+    p = np.atleast_2d(np.asarray(points, float))
+    N, out = _point_tie(mesh, p)
+    bad = np.flatnonzero(out)
+    if bad.size:
+        raise ModelError(f"point {p[bad[0]].tolist()} of the overlap lies "
+                         f"outside the FEM mesh ({bad.size} point(s))")
+    if cells is None:
+        return N
+    owner, s = cells
+    Ns, out_s = _point_tie(mesh, s)
+    owner, s, Ns = owner[~out_s], s[~out_s], Ns[~out_s]
+    count = np.bincount(owner, minlength=len(p)).astype(float)
+    has = count > 0
+    inv = np.where(has, 1.0 / np.maximum(count, 1.0), 0.0)
+    A = sp.csr_matrix((inv[owner], (owner, np.arange(len(s)))), shape=(len(p), len(s)))
+    mean_n = (A @ Ns).tocsr()
+    centroid = np.where(has[:, None], A @ s, p)
+    Nc, out_c = _point_tie(mesh, centroid)
+    use = sp.diags((has & ~out_c).astype(float))
+    T = (N + use @ (mean_n - Nc)).tocsr()
+    T.data[np.abs(T.data) < 1e-14] = 0.0
+    T.eliminate_zeros()
+    return T
 
 
 # --------------------------------------------------------------------------- consistency
@@ -441,8 +536,18 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     near = np.zeros(nn, bool)
     near[be[outer].ravel()] = True
     near[conn[near[conn].any(axis=1)].ravel()] = True
+    tie = sp.csr_matrix(tie)
+    if outer.any():
+        # an edge disc's cell (a diameter deep) carries its share of the boundary traction
+        # to the nodes it covers, past the first element when the elements are finer
+        ends = _Ends(X[be[outer]], np.zeros(int(outer.sum())))
+        edge = np.flatnonzero(ends.distance(x0[tied]) < 1.5 * radius[tied])
+        Te = tie[edge].tocoo()
+        reach = ends.distance(X[Te.col]) < 2.5 * radius[tied][edge][Te.row]
+        near[Te.col[reach]] = True
     in_zone = np.zeros(nn, bool)
     in_zone[conn[zone].ravel()] = True
+    in_zone[tie.indices] = True
     cons = in_zone & ~near
     mcons = tied[~near[conn[elem_p]].any(axis=1)]
     adjustable = np.flatnonzero(is_tied[bonds_i] & is_tied[bonds_j])

@@ -526,13 +526,6 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     except ModelError as exc:
         raise ModelError(f"{label}: {exc}") from None
     system.notes += pk_notes
-    h = float(np.sqrt(np.median(np.abs(mesh.areas()))))
-    if h < 0.8 * 2.0 * float(np.mean(r)):
-        system.notes.append(
-            f"FEM elements ({h:.3g} m) are smaller than the disc spacing "
-            f"({2 * float(np.mean(r)):.3g} m): FE nodes between tied discs are held only by "
-            "the FEM's weight 1 - alpha, which makes the overlap too compliant (1.9% in a "
-            "column with elements of one radius); use elements of at least one diameter")
     system.fem.f_ext[:] = f_nodes
     system.fem.f_ext[fmask] = 0.0
     if np.any(sigma0 != 0):
