@@ -379,7 +379,15 @@ def test_patch_test_other_orientations(deg, packing):
     """Whatever the angle at which the overlap cuts the lattice, the weights are made
     consistent (the weighted bonds' and the weighted FEM's shares of a uniform stress
     cancel at every interior node and disc) and a uniform strain passes unchanged, to
-    1e-6 of max |u|."""
+    1e-6 of max |u|.
+
+    Not here: the square lattice at 45 degrees.  Its minimum-norm correction is exact
+    (8e-14 of a bond force) but has bond weights down to -0.47 and Gauss points with
+    ``w D + dD`` indefinite (-0.09 E), and the coupled stiffness is indefinite (-5.7e-5 of
+    its largest eigenvalue): it is refused, and the plain weights are kept with a note
+    (patch test 9.5e-3 at the discs, 3.0e-2 at the nodes; 6e-3 and 1.6e-2 with the
+    point tie).  Whether a stable consistent
+    correction exists there is open (see the README's known limits)."""
     setup = patch_block(deg, packing=packing)
     assert any(n.startswith("overlap: bridging weights made consistent")
                for n in setup.system.notes), setup.system.notes

@@ -111,6 +111,8 @@ class _Ends:
         self.k = min(16, len(pieces))
 
     def distance(self, p: np.ndarray) -> np.ndarray:
+        if len(p) == 0:
+            return np.zeros(0)
         _, ik = self.tree.query(p, k=self.k)
         ik = ik.reshape(len(p), -1)
         d = _segment_distance(p, self.pieces[ik]) - self.gap[ik]
