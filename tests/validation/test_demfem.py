@@ -149,14 +149,14 @@ def test_square_column_has_the_compliance_of_the_homogeneous_column(r, size):
     assert strain / (P / E) == pytest.approx(1.0, rel=5e-4)
 
 
-@pytest.mark.xfail(strict=True, reason="elements finer than the particle spacing: the FE "
-                   "nodes between tied discs are held only by the FEM's weight 1 - alpha; "
-                   "no consistent bridging weights are found for this mesh (the correction's "
-                   "Gauss-Newton does not converge, so the midpoint weights are kept) and the "
-                   "column reads 1.9% too compliant (r = 0.025, size 0.025; measured 1.86%)")
 def test_square_column_with_elements_finer_than_the_discs():
     """The same column with elements half the particle spacing (r = 0.025, size 0.025):
-    the physics (the homogeneous column's p H / E) does not depend on the mesh."""
+    the physics (the homogeneous column's p H / E) does not depend on the mesh.  (With
+    the discs tied to the FE field at their centres it read 1.86% too compliant: the FE
+    modes that vanish at the centres, nodes between two tied discs moving against the
+    discs' nodes, were held by the FEM's weight alone and a uniform strain's ghost forces
+    on them could not be removed; the discs are tied to the field's mean over their
+    cells.)"""
     setup = solved_column(packing="square", r=0.025, size=0.025)
     assert -top_displacement(setup) / P / (0.5 / E) == pytest.approx(1.0, rel=5e-4)
 
@@ -422,7 +422,15 @@ def test_patch_test_other_orientations(deg, packing):
     """Whatever the angle at which the overlap cuts the lattice, the weights are made
     consistent (the weighted bonds' and the weighted FEM's shares of a uniform stress
     cancel at every interior node and disc) and a uniform strain passes unchanged, to
-    1e-6 of max |u|."""
+    1e-6 of max |u|.
+
+    Not here: the square lattice at 45 degrees.  Its minimum-norm correction is exact
+    (8e-14 of a bond force) but has bond weights down to -0.47 and Gauss points with
+    ``w D + dD`` indefinite (-0.09 E), and the coupled stiffness is indefinite (-5.7e-5 of
+    its largest eigenvalue): it is refused, and the plain weights are kept with a note
+    (patch test 9.5e-3 at the discs, 3.0e-2 at the nodes; 6e-3 and 1.6e-2 with the
+    point tie).  Whether a stable consistent
+    correction exists there is open (see the README's known limits)."""
     setup = patch_block(deg, packing=packing)
     assert any(n.startswith("overlap: bridging weights made consistent")
                for n in setup.system.notes), setup.system.notes

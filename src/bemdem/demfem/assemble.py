@@ -7,7 +7,12 @@ import numpy as np
 from bemdem.dem.bonds import Bonds, ContactLaw
 from bemdem.dem.simulation import Damping, Simulation
 from bemdem.dem.state import Discs
-from bemdem.demfem.overlap import Bridging, affine_consistency, tie_operator
+from bemdem.demfem.overlap import (
+    Bridging,
+    affine_consistency,
+    particle_cells,
+    tie_operator,
+)
 from bemdem.demfem.system import DemFemSystem
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
@@ -15,6 +20,8 @@ from bemdem.fem.explicit import FemModel, d_matrix
 from bemdem.fem.mesh import FemMesh
 
 __all__ = ["weighted_system"]
+
+_CELL_TIE_BELOW = 2.0  # element side / particle diameter below which the cell tie is used
 
 
 def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Damping,
@@ -28,7 +35,10 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     Particle masses and inertias are multiplied by ``alpha`` at their centres, bond
     stiffnesses by ``alpha`` at the bond's midpoint, the FEM zone's stiffness integrand
     and masses by ``1 - alpha`` (Xiao & Belytschko 2004).  Particles whose centre lies in
-    the FEM zone are tied to it (except those flagged ``untied``, e.g. fixed anchors).
+    the FEM zone are tied to it (except those flagged ``untied``, e.g. fixed anchors): at
+    their centres, or where the elements are finer than two particle spacings (median
+    element side below two mean diameters) to the FE field's mean over their cells
+    (:func:`bemdem.demfem.overlap.tie_operator`).
     The FEM zone takes the DEM's local damping.
 
     A bond with an untied end keeps its full stiffness.  With ``consistent`` the weights
@@ -52,7 +62,21 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     if tied.size == 0:
         raise ModelError("no particle centre lies in the overlap of the DEM region and the "
                          "FEM zone; widen the overlap to a few particle diameters")
-    tie = tie_operator(mesh, x[tied])
+    ties = [None]
+    h = float(np.sqrt(np.median(np.abs(mesh.areas()))))
+    if h < _CELL_TIE_BELOW * 2.0 * float(np.mean(discs.radius[tied])):
+        # elements finer than two particle spacings: the cell tie first (the point tie
+        # leaves FE modes between the particles to the FEM's weight alone: a square column
+        # with elements of one radius read 1.9% too compliant, of 0.7 and 1.5 diameters
+        # 1.4e-3 and 1.5e-3, against 2e-6 and 2e-5 with the cells), the point tie if only
+        # it lets the weights be made consistent (a flush hexagonal column with elements
+        # of one diameter: 3e-4 against 8e-4); coarser elements keep the point tie (on the
+        # tunnel, elements of five diameters, the cell tie made the correction stall)
+        real = np.ones(len(x), bool) if untied is None else ~untied
+        centres = np.flatnonzero(real)
+        own = np.searchsorted(centres, tied)
+        ties.insert(0, particle_cells(x[tied], discs.radius[tied], x[centres], own,
+                                      inside=bridging.in_dem))
     local = damping.coefficient if damping.kind == "local" else 0.0
     fem_kw = dict(damping=local, weight=bridging.fem_weight)
     notes = []
@@ -64,16 +88,26 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
             # a bond with an untied end keeps its full stiffness: the untied discs, all of
             # whose bonds then have weight 1, balance under a uniform strain by themselves
             a_b[~tie_me[bonds.i] | ~tie_me[bonds.j]] = 1.0
-        if consistent and bridging.kind != "none":
-            probe = FemModel(mesh, material, density, discs.thickness, weight=bridging.fem_weight)
-            c = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt,
-                                   a_b, tied, tie, mesh, d_matrix(material),
-                                   discs.thickness, probe.gauss_weight,
-                                   bridging.is_fem_end)
-            notes.append(c.note)
-            if c.applied:
-                a_b = c.bond_alpha
-                fem_kw["extra_d"] = c.extra_d
+    tie, c = None, None
+    for cells in ties:
+        tie_k = tie_operator(mesh, x[tied], cells)
+        if not (bonds.n and consistent and bridging.kind != "none"):
+            tie = tie_k
+            break
+        probe = FemModel(mesh, material, density, discs.thickness, weight=bridging.fem_weight)
+        c_k = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt, a_b,
+                                 tied, tie_k, mesh, d_matrix(material), discs.thickness,
+                                 probe.gauss_weight, bridging.is_fem_end)
+        if tie is None or c_k.consistent:
+            tie, c = tie_k, c_k
+        if c_k.consistent:
+            break
+    if c is not None:
+        notes.append(c.note)
+        if c.applied:
+            a_b = c.bond_alpha
+            fem_kw["extra_d"] = c.extra_d
+    if bonds.n:
         bonds.kn = np.ascontiguousarray(bonds.kn * a_b)
         bonds.kt = np.ascontiguousarray(bonds.kt * a_b)
     fem = FemModel(mesh, material, density, discs.thickness, **fem_kw)
