@@ -455,6 +455,66 @@ def test_consistent_weights_keep_the_system_elastic_and_conservative():
     _assert_energy_and_momentum_kept(system)
 
 
+def _random_block(deg, seed, weighting="linear"):
+    """The patch block of :func:`patch_block` with a random packing (radii 0.008 to
+    0.014 m, nu = 0.2)."""
+    dem = _rotate([[0, 0], [0.4, 0], [0.4, 0.25], [0, 0.25]], deg)
+    fem = _rotate([[0, 0.15], [0.4, 0.15], [0.4, 0.4], [0, 0.4]], deg)
+    pk = {"kind": "random", "r_min": 0.008, "r_max": 0.014, "seed": seed}
+    sub = {"type": "dem_fem", "material": "rock",
+           "fem": {"boundary": {"polygon": [list(map(float, p)) for p in fem]},
+                   "element": "quad4", "size": 0.025},
+           "dem": {"region": {"polygon": [list(map(float, p)) for p in dem]}, "packing": pk,
+                   "bonds": {"kn": "auto", "kt": "auto"},
+                   "damping": {"kind": "local", "coefficient": 0.7}},
+           "overlap": {"weighting": weighting, "constraint": "lagrange"},
+           "quasi_static": {"tolerance": 1e-9}, "conditions": []}
+    return build_demfem(_model(sub, 0.2), "sub"), dem, pk
+
+
+def _rms(e):
+    return float(np.sqrt(np.mean(np.sum(e**2, axis=1))))
+
+
+@pytest.mark.parametrize("deg, seed", [(0.0, 0), (30.0, 1)])
+def test_patch_test_random_packing_adds_nothing_to_its_own_scatter(deg, seed):
+    """A random packing does not deform affinely under a uniform strain (its own discs
+    scatter about it: 1.4% to 2% rms of max |u| here), so the patch test cannot be exact;
+    what the overlap must not do is add to that.  The random block (the patch test's, a
+    uniform strain on a band 0.05 wide along the outer boundary) is compared with the
+    discs alone in the same region with the same band held: the coupled discs' rms
+    deviation from the uniform strain must not exceed the discs-alone one by more than a
+    quarter (measured 1.05 and 1.10), the FE nodes beyond the overlap must follow it
+    better than the discs do (measured 0.26% and 1.2% rms against 1.4% and 2.0%), and
+    better than with an unweighted overlap (0.64% and 2.2%)."""
+    setup, dem, pk = _random_block(deg, seed)
+    _, _, scale = run_patch(setup)
+    d, n, X = setup.system.sim.discs, setup.n_real, setup.mesh.nodes
+    coupled = _rms(d.u[:n] - d.x0[:n] @ STRAIN.T) / scale
+    t_nodes = _rotate(X, -deg)[:, 1] if deg else X[:, 1]
+    beyond = t_nodes > 0.25 + 1e-9
+    fe = _rms(setup.system.fem.u[beyond] - X[beyond] @ STRAIN.T) / scale
+    unweighted, _, _ = _random_block(deg, seed, weighting="none")
+    _, _, scale_u = run_patch(unweighted)
+    fe_none = _rms(unweighted.system.fem.u[beyond] - X[beyond] @ STRAIN.T) / scale_u
+    sub = {"type": "dem", "material": "rock",
+           "region": {"polygon": [list(map(float, p)) for p in dem]}, "packing": pk,
+           "bonds": {"kn": "auto", "kt": "auto"},
+           "damping": {"kind": "local", "coefficient": 0.7},
+           "quasi_static": {"tolerance": 1e-9}, "conditions": []}
+    alone = build_dem(_model(sub, 0.2), "sub")
+    sim, da = alone.sim, alone.sim.discs
+    held = ~Region2D(np.asarray(dem)).contains(da.x0, margin=0.05)
+    da.fix[held, 2] = 1
+    ramp_and_hold(sim, 200 * sim.dt, 200 * sim.dt,
+                  prescribed=(np.repeat(held[:, None], 2, 1), da.x0 @ STRAIN.T))
+    run_to_equilibrium(sim, 1e-9, max_steps=300_000)
+    own = _rms(da.u - da.x0 @ STRAIN.T) / np.abs(da.x0 @ STRAIN.T).max()
+    assert coupled < 1.25 * own, (coupled, own)
+    assert fe < own, (fe, own)
+    assert fe < fe_none, (fe, fe_none)
+
+
 def test_patch_test_inclined_overlap_lagrange_keeps_the_tie():
     """Whatever the field, the multipliers hold every tied disc on the FE field (gaps at
     round-off) and the relaxed state is in equilibrium."""
