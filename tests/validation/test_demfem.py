@@ -417,23 +417,49 @@ def test_patch_test_inclined_overlap_lagrange_is_exact(packing):
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
 
 
-@pytest.mark.parametrize("deg, packing", [(17.0, "square"), (-40.0, "hexagonal")])
+@pytest.mark.parametrize("deg, packing", [(17.0, "square"), (-40.0, "hexagonal"),
+                                          (40.0, "square"), (50.0, "square"),
+                                          (15.0, "hexagonal")])
 def test_patch_test_other_orientations(deg, packing):
     """Whatever the angle at which the overlap cuts the lattice, the weights are made
     consistent (the weighted bonds' and the weighted FEM's shares of a uniform stress
     cancel at every interior node and disc) and a uniform strain passes unchanged, to
-    1e-6 of max |u|.
-
-    Not here: the square lattice at 45 degrees.  Its minimum-norm correction is exact
-    (8e-14 of a bond force) but has bond weights down to -0.47 and Gauss points with
-    ``w D + dD`` indefinite (-0.09 E), and the coupled stiffness is indefinite (-5.7e-5 of
-    its largest eigenvalue): it is refused, and the plain weights are kept with a note
-    (patch test 9.5e-3 at the discs, 3.0e-2 at the nodes; 6e-3 and 1.6e-2 with the
-    point tie).  Whether a stable consistent
-    correction exists there is open (see the README's known limits)."""
+    1e-6 of max |u| (measured on 0 to 90 degrees in steps of 5 to 15: 6e-8 to 3.6e-7,
+    except the square lattice at 45, below)."""
     setup = patch_block(deg, packing=packing)
     assert any(n.startswith("overlap: bridging weights made consistent")
                for n in setup.system.notes), setup.system.notes
+    err_p, err_n, _ = run_patch(setup)
+    assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
+
+
+@pytest.mark.parametrize("deg, packing", [(60.0, "hexagonal"), (45.0, "square")])
+def test_rotated_zone_gets_element_rows_on_the_lattice_rows(deg, packing):
+    """A rotated rectangular FEM zone whose end runs along rows of the lattice (a hexagonal
+    lattice's at 60 degrees, a square one's diagonals at 45) is meshed like the
+    axis-aligned one: its end moved between two rows of discs, one row of discs per
+    element row across the overlap, each at its row's middle."""
+    setup = patch_block(deg, packing=packing)
+    assert any("element rows laid on the rows of discs" in n for n in setup.system.notes)
+    c, s_ = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    normal = np.array([-s_, c])  # the block's local t axis
+    x = setup.sim.discs.x0[setup.system.tied]
+    t_discs = np.unique(np.round(x @ normal, 9))
+    t_nodes = np.unique(np.round(setup.mesh.nodes @ normal, 9))
+    inside = t_discs[(t_discs > t_nodes.min()) & (t_discs < 0.25)]
+    levels = t_nodes[t_nodes < 0.25 + 0.03]
+    mids = 0.5 * (levels[1:] + levels[:-1])
+    assert np.abs(inside[:, None] - mids[None, :]).min(axis=1).max() < 1e-9
+
+
+@pytest.mark.xfail(strict=True, reason="a square lattice at 45 degrees: no stable "
+                   "consistent correction is found (the minimum-norm one on the plain mesh "
+                   "has negative bond weights and an indefinite coupled stiffness; on the "
+                   "mesh aligned with the diagonal rows the Gauss-Newton stalls at 1.9e-4 "
+                   "of a bond force); the plain weights give 7.9e-4 at the discs and 4.0e-3 "
+                   "at the nodes (9.5e-3 and 3.0e-2 before the alignment)")
+def test_patch_test_square_lattice_at_45_degrees():
+    setup = patch_block(45.0, packing="square")
     err_p, err_n, _ = run_patch(setup)
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
 

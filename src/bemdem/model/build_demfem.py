@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 
 from bemdem.dem.bonds import Bonds
 from bemdem.dem.calibrate import Calibration
-from bemdem.dem.packing import Packing, Region2D, axis_rectangle, mean_coordination
+from bemdem.dem.packing import Packing, Region2D, mean_coordination
 from bemdem.dem.simulation import Damping
 from bemdem.dem.state import Discs
 from bemdem.demfem import Bridging, DemFemSystem, weighted_system
@@ -174,89 +174,97 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     The weighted DEM and the weighted FEM pass the same forces through the tie under a
     uniform strain when each element row holds whole rows of discs (measured: 1e-11 of
     the displacement aligned, 0.1 to 0.3% with the rows cutting the elements).  So when
-    the FEM zone is an axis-aligned rectangle whose end inside the discs is parallel to
-    the lattice rows, that end moves to the nearest boundary between two rows (it is no
-    physical boundary), each row of elements across the overlap holds one row of discs
-    at its middle (two rows per element read 1e-4 off: the 2 x 2 Gauss rule is then not
-    what the discs sample), and the rest of the zone, up to its outer edge, is cut into
-    rows of about ``size``.  Returns ``(fem spec, mesh, note)``, or
-    None when this does not apply (then the zone is meshed as given).
+    the FEM zone is a rectangle (of any orientation) whose end inside the discs is
+    parallel to rows of the lattice (rows of disc centres at least half a radius apart:
+    a square lattice's along its axes and diagonals, a hexagonal one's along its three
+    directions and the three between them), that end moves to the nearest boundary
+    between two rows (it is no physical boundary), each row of elements across the
+    overlap holds one row of discs at its middle (two rows per element read 1e-4 off:
+    the 2 x 2 Gauss rule is then not what the discs sample), and the rest of the zone, up
+    to its outer edge, is cut into rows of about ``size``.  (A square lattice at 45
+    degrees to an overlap meshed as given has no stable consistent weights.)  Returns
+    ``(fem spec, mesh, note)``, or None when this does not apply (then the zone is meshed
+    as given).
     """
     f = spec.fem
     if (f.boundary is None or f.boundary.polygon is None or f.boundary.holes
             or len(f.boundary.polygon) != 4 or pk.kind not in ("square", "hexagonal")):
         return None
     poly = np.asarray(f.boundary.polygon, float)
-    rect = axis_rectangle(poly)
-    if rect is None:
-        return None
-    x0, y0, x1, y1 = rect
-    tol = 1e-9 * max(x1 - x0, y1 - y0)
-    names = f.boundary.edge_names()
     sides = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
+    vec = sides[:, 1] - sides[:, 0]
+    length = np.linalg.norm(vec, axis=1)
+    scale = float(length.max())
+    tol = 1e-9 * scale
+    unit = vec / np.maximum(length, 1e-300)[:, None]
+    if np.abs(np.einsum("ij,ij->i", unit, np.roll(unit, -1, axis=0))).max() > 1e-9:
+        return None  # not a rectangle
+    names = f.boundary.edge_names()
+    r = float(pk.radii.min())
     ends = np.flatnonzero(end_pieces(sides, Region2D(poly), dem_region,
                                      2.0 * float(pk.radii.max()), tol))
     if len(ends) != 1:
         return None
     k = int(ends[0])
-    a, b = poly[k], poly[(k + 1) % 4]
-    if abs(a[1] - b[1]) > tol:
-        return None  # the lattice rows run along x
-    y_end = a[1]
-    up = y_end == y0  # the zone lies above its end
-    rows = np.unique(np.round(pk.positions[:, 1], 12))
-    if len(rows) < 2:
-        return None
+    a = poly[k]
+    e1 = unit[k]
+    e2 = np.array([-e1[1], e1[0]])
+    if float((poly.mean(axis=0) - a) @ e2) < 0:
+        e2 = -e2  # into the zone
+    width = float(length[k])
+    y_far = float(((poly - a) @ e2).max())
+    t = np.sort((pk.positions - a) @ e2)
+    cut = np.flatnonzero(np.diff(t) > 1e-7 * r)
+    groups = np.split(t, cut + 1)
+    rows = np.array([g.mean() for g in groups])
+    if len(rows) < 2 or np.diff(rows).min() < 0.5 * r:
+        return None  # the lattice has no rows along the end
     sp = float(np.median(np.diff(rows)))
     bounds = np.concatenate([[rows[0] - sp / 2], 0.5 * (rows[1:] + rows[:-1]),
                              [rows[-1] + sp / 2]])
-    y_far = y1 if up else y0
     # the end may move by up to half a row spacing either way, the zone staying non-empty
-    ok = (np.abs(bounds - y_end) <= 0.5 * sp + tol) & (np.abs(bounds - y_far) > tol)
-    ok &= (bounds < y_far) if up else (bounds > y_far)
+    ok = (np.abs(bounds) <= 0.5 * sp + tol) & (bounds < y_far - tol)
     if not np.any(ok):
         return None
     cand = bounds[ok]
-    y_new = float(cand[np.argmin(np.abs(cand - y_end))])
-    front = rows[-1] + sp / 2 if up else rows[0] - sp / 2
-    if (y_new >= front - tol) if up else (y_new <= front + tol):
+    y_new = float(cand[np.argmin(np.abs(cand))])
+    front = rows[-1] + sp / 2
+    if y_new >= front - tol:
         return None  # no row of discs would lie in the overlap: leave it as given
-    m = 1  # one disc row per element row: the discs sit at the rows' Gauss-symmetric middle
-    step = m * sp * (1 if up else -1)
-    levels = [y_new]
+    levels = [y_new]  # one disc row per element row: at the rows' Gauss-symmetric middle
     while True:
-        nxt = levels[-1] + step
-        beyond_front = (nxt > front + tol) if up else (nxt < front - tol)
-        beyond_far = (nxt >= y_far - tol) if up else (nxt <= y_far + tol)
-        if beyond_front or beyond_far:
+        nxt = levels[-1] + sp
+        if nxt > front + tol or nxt >= y_far - tol:
             break
         levels.append(nxt)
-    rest = abs(y_far - levels[-1])
+    rest = y_far - levels[-1]
     n_rest = max(1, int(np.ceil(rest / float(f.size) - 1e-9)))
-    levels += list(levels[-1] + (y_far - levels[-1]) * np.arange(1, n_rest + 1) / n_rest)
-    ys = np.sort(np.array(levels))
-    horiz = [j for j in range(4) if abs(poly[j][1] - poly[(j + 1) % 4][1]) <= tol]
+    levels += list(levels[-1] + rest * np.arange(1, n_rest + 1) / n_rest)
+    ys = np.array(levels)
+    along = [j for j in range(4) if abs(float(vec[j] @ e2)) <= tol]
     div = divisions or {}
-    counts = {int(div[names[j]]) for j in horiz if names[j] in div}
+    counts = {int(div[names[j]]) for j in along if names[j] in div}
     if len(counts) > 1:
         return None
-    nx = counts.pop() if counts else max(1, int(np.ceil((x1 - x0) / float(f.size) - 1e-9)))
-    xs = np.linspace(x0, x1, nx + 1)
-    X, Y = np.meshgrid(xs, ys)
-    nodes = np.column_stack([X.ravel(), Y.ravel()])
-    ids = np.arange(len(nodes)).reshape(len(ys), len(xs))
+    nx = counts.pop() if counts else max(1, int(np.ceil(width / float(f.size) - 1e-9)))
+    S, T = np.meshgrid(np.linspace(0.0, width, nx + 1), ys)
+    nodes = a + S.ravel()[:, None] * e1 + T.ravel()[:, None] * e2
+    ids = np.arange(len(nodes)).reshape(len(ys), nx + 1)
     q = np.column_stack([ids[:-1, :-1].ravel(), ids[:-1, 1:].ravel(), ids[1:, 1:].ravel(),
                          ids[1:, :-1].ravel()])
+    if e1[0] * e2[1] - e1[1] * e2[0] < 0:
+        q = q[:, ::-1]  # counter-clockwise in x, y
     if f.element == "tri3":
         q = np.vstack([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
     mesh = FemMesh(nodes, q, f.element)
     new_poly = poly.copy()
-    new_poly[np.isclose(poly[:, 1], y_end, atol=tol), 1] = y_new
+    on_end = np.abs((poly - a) @ e2) <= tol
+    new_poly[on_end] += y_new * e2
     spec_fem = f.boundary.model_copy(update={"polygon": [tuple(p) for p in new_poly]})
     note = (f"{label}.fem: element rows laid on the rows of discs across the overlap "
-            f"({m} disc row(s) per element row of {m * sp:.4g} m)"
-            + (f"; the FEM zone's end moved from y = {y_end:.6g} to {y_new:.6g} m, between "
-               "two rows of discs" if abs(y_new - y_end) > tol else ""))
+            f"(1 disc row per element row of {sp:.4g} m)"
+            + (f"; the FEM zone's end moved by {y_new:.4g} m, between two rows of discs"
+               if abs(y_new) > tol else ""))
     return spec_fem, mesh, note
 
 
