@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from bemdem.analytic.kirsch import kirsch_stress
+from bemdem.bem.interior import evaluate
 from bemdem.bem.partner import BemPartner
 from bemdem.staged_run import excavated, load_state, run_stages
 from bemdem.tunnel import (
@@ -136,7 +137,6 @@ def _radial_lines(setup, model, partners: dict, c, a, s0, E, nu, rm0, rd) -> dic
     """u_r and sigma_tt along the rays of the named wall points, from the wall out to 8 a:
     discs (Love-Weber) in the DEM region, the FE field in the FEM-only part, the BEM
     beyond, each against Kirsch (circle means where the discs measure)."""
-    from bemdem.bem.interior import evaluate
     from bemdem.demfem_run import demfem_probes
 
     bems = [(p.region, p.solution()) for p in partners.values() if isinstance(p, BemPartner)]
@@ -261,11 +261,18 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
                     files.append(write_boundary_vtk(
                         out_dir / f"{bname}_boundary_{tag}.vtu", p.region.mesh, sol.u,
                         p.region.total_traction(sol)).name)
-        if probes and np.any(mine):
-            sel = np.flatnonzero(mine)
+        if probes:
             u = np.full((len(probes), 2), np.nan)
             s = np.full((len(probes), 3), np.nan)
-            u[sel], s[sel], _ = demfem_probes(setup, probe_pts[sel], model.output.measure_radius)
+            sel = np.flatnonzero(mine)
+            if sel.size:
+                u[sel], s[sel], _ = demfem_probes(setup, probe_pts[sel],
+                                                  model.output.measure_radius)
+            for p in partners.values():  # the rest from the BEM regions they lie in
+                rest = np.flatnonzero(~mine & np.isnan(u[:, 0]))
+                if rest.size and isinstance(p, BemPartner):
+                    ub, sb, _ = evaluate(p.region, p.solution(), probe_pts[rest], check=False)
+                    u[rest], s[rest] = ub, sb
             files.append(write_probes_csv(out_dir / f"probes_{tag}.csv",
                                           [n for n, _ in probes], probe_pts, u, s).name)
         prog.note(f"  stage {k}: support {rec['support']:.3g}, "

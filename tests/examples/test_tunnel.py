@@ -205,6 +205,16 @@ def test_every_part_is_written_per_stage_and_opens(tmp_path):
             m = meshio.read(out / f"{part}_stage{k}.vtu")
             assert len(m.points) > 0
         assert (out / f"probes_stage{k}.csv").is_file()
+    # every probe has a value at every stage, the BEM region's too, and the last stage's
+    # are the run's
+    import csv
+
+    last = list(csv.DictReader(open(out / "probes_stage1.csv")))
+    final = list(csv.DictReader(open(out / "probes.csv")))
+    assert len(last) == len(final) > 0
+    for a, b in zip(last, final, strict=True):
+        assert np.isfinite([float(a[c]) for c in ("ux", "uy", "sxx", "syy", "sxy")]).all(), a
+        assert float(a["uy"]) == pytest.approx(float(b["uy"]), rel=1e-9, abs=1e-15)
     for f in ("ground_reaction.png", "wall.png", "radial.png", "damage.png",
               "displacement.png"):
         assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
