@@ -233,3 +233,26 @@ def test_horseshoe_opening_is_excavated(tmp_path):
     assert np.all(np.diff(g, axis=0) < 0)  # inwards, more at each stage
     assert abs(g[-1, 1]) > abs(g[-1, 0])  # the flat invert moves most
     assert (out / "ground_reaction.png").is_file() and not (out / "wall.png").exists()
+
+
+def test_random_packing_release_is_linear_from_the_first_stage(tmp_path):
+    """A random packing (radii a/28 to a/17): installed with the pre-strain matched to its
+    own relaxed stiffness, the discs carry sigma_0 on average, so letting the interface go
+    to the BEM in the first stage releases little but the support's 30%: at every probe
+    (discs, FEM zone and BEM region) the first stage moves as much as the second, which
+    releases the same 30%, to 3% of the largest move (measured 2.3%: what is left is the
+    packing's local scatter about sigma_0; with the calibration's plain pre-strain 4.6%,
+    the far field's first move 14% larger than its second; a hexagonal lattice 0.6%)."""
+    import csv
+
+    rnd = ["subdomains.near.dem.packing.kind=random", "subdomains.near.dem.packing.r_min=0.07",
+           "subdomains.near.dem.packing.r_max=0.12", "subdomains.near.dem.packing.radius=null"]
+    r, s, out = _run(tmp_path, [*COARSE[1:], *rnd])
+    assert r.exit_code == 0, r.output
+    assert [g["support"] for g in s["excavation"]["grc"]][:3] == [1.0, 0.7, 0.4]
+    u = [np.array([[float(row["ux"]), float(row["uy"])]
+                   for row in csv.DictReader(open(out / f"probes_stage{k}.csv"))])
+         for k in range(3)]
+    first, second = u[1] - u[0], u[2] - u[1]
+    assert np.isfinite(first).all()
+    assert np.abs(first - second).max() < 0.03 * np.abs(second).max()

@@ -272,3 +272,36 @@ def test_relaxed_support_is_what_the_removed_discs_passed_on():
     assert np.abs(support.sum(axis=0)).max() < 1e-9 * np.abs(support).max()
     ratio_aff = np.diag(moments["affine"]) / np.diag(moments["relaxed"])
     assert np.all(ratio_aff > 1.03), ratio_aff
+
+
+def test_matched_prestrain_gives_the_stress_on_average():
+    """The pre-strain of :func:`matched_prestrain`, relaxed, has the mean Love-Weber stress
+    sigma_0 over the window it was measured on (to round-off: the response is linear),
+    where the plain ``D^-1 sigma_0`` of the calibration misses it by the packing's own
+    anisotropy and sample-to-sample scatter (here by more than 0.5%)."""
+    from bemdem.demfem.insitu import _cut_forces, matched_prestrain, relax_prestrain
+
+    stress = np.array([-5e6, -1e7, 1e6])
+    pk, bonds, cal, eps, held = _random_prestrained(stress=stress)
+    mat = Elastic(1e10, 0.2, "strain")
+
+    def window(p):
+        return np.abs(p).max(axis=1) < 0.6
+
+    area = 1.2**2
+    e_star = matched_prestrain(pk.positions, pk.radii, bonds, stress, held, window, area)
+
+    def mean_stress(e):
+        u = relax_prestrain(pk.positions, pk.radii, bonds, e, held)
+        mid = 0.5 * (pk.positions[bonds.i] + pk.positions[bonds.j])
+        cut = window(mid)
+        f = _cut_forces(pk.positions, pk.radii, bonds, cut, e, u)
+        s = np.einsum("bi,bj->ij", f, pk.positions[bonds.j[cut]] - pk.positions[bonds.i[cut]])
+        return np.array([s[0, 0], s[1, 1], 0.5 * (s[0, 1] + s[1, 0])]) / area
+
+    assert np.allclose(mean_stress(e_star), stress, rtol=0, atol=1e-9 * 1e7)
+    plain = mean_stress(strain_of(stress, mat))
+    assert np.abs(plain - stress).max() > 5e-3 * 1e7
+    # a correction, not another state: within a fifth of the plain strain
+    e_plain = strain_of(stress, mat)
+    assert np.abs(e_star - e_plain).max() < 0.2 * np.abs(e_plain).max()

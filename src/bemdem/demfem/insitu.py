@@ -35,7 +35,8 @@ from bemdem.errors import ModelError
 from bemdem.fem.explicit import d_matrix
 
 __all__ = ["Excavation", "strain_of", "affine_bond_forces", "prestrain_bonds", "excavate",
-           "rebase", "boundary_distance", "wall_offset", "relax_prestrain"]
+           "rebase", "boundary_distance", "wall_offset", "relax_prestrain",
+           "matched_prestrain"]
 
 
 def strain_of(stress, material: Elastic) -> np.ndarray:
@@ -124,6 +125,43 @@ def relax_prestrain(positions, radii, bonds: Bonds, strain, held) -> np.ndarray:
     uf = spsolve(Kff + shift * identity(Kff.shape[0], format="csc"), -F[free])
     u.ravel()[free] = uf
     return u
+
+
+def matched_prestrain(positions, radii, bonds: Bonds, stress, held, window, area: float
+                      ) -> np.ndarray:
+    """The uniform pre-strain whose relaxed state has the mean stress ``stress``.
+
+    A random packing relaxes away from the affine pre-strain (:func:`relax_prestrain`),
+    and what it relaxes to is its own stiffness, not the calibrated ``D`` it was meant to
+    have: the calibration sample is another packing, and a packing is not isotropic to
+    better than a few percent.  Its installed stress then differs from ``sigma_0`` (on the
+    tunnel with radii 0.07 to 0.12 m, 0.94 to 1.08 of it ring by ring), and where the
+    discs meet the FEM zone, which carries ``sigma_0`` exactly, the difference is released
+    as soon as the interface is let go (a first excavation stage that moved the far field
+    by a quarter more than the rest).  Here the relaxed state's Love-Weber stress
+    ``sigma = (1 / A) sum_b f_b (x) l_b`` over the bonds whose midpoints are in ``window``
+    (``points -> bool``, of area ``area``) is measured for the three unit strains, ``M``
+    (3 x 3, Voigt), and ``M^-1 sigma_0`` returned.
+    """
+    pos = np.asarray(positions, float)
+    intact = bonds.state == 0
+    mid = 0.5 * (pos[bonds.i] + pos[bonds.j])
+    sel = np.flatnonzero(intact & np.asarray(window(mid), bool))
+    if sel.size == 0 or not area > 0:
+        raise ModelError("no bond to measure the packing's relaxed stress on")
+    cut = np.zeros(bonds.n, bool)
+    cut[sel] = True
+    M = np.zeros((3, 3))
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1e-4
+        u = relax_prestrain(pos, radii, bonds, e, held)
+        f = _cut_forces(pos, np.asarray(radii, float), bonds, cut, e, u)
+        l = pos[bonds.j[cut]] - pos[bonds.i[cut]]
+        sig = np.einsum("bi,bj->ij", f, l) / area
+        M[:, k] = [sig[0, 0], sig[1, 1], 0.5 * (sig[0, 1] + sig[1, 0])]
+    M /= 1e-4
+    return np.linalg.solve(M, np.asarray(stress, float).reshape(3))
 
 
 def _cut_forces(pos, radii, bonds: Bonds, cut, strain, relaxed):

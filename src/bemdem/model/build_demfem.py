@@ -26,6 +26,7 @@ from bemdem.demfem import Bridging, DemFemSystem, weighted_system
 from bemdem.demfem.insitu import (
     Excavation,
     excavate,
+    matched_prestrain,
     prestrain_bonds,
     relax_prestrain,
     strain_of,
@@ -268,6 +269,24 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     return spec_fem, mesh, note
 
 
+def _matched(pk: Packing, bonds: Bonds, sigma0, dem_region: Region2D,
+             bridging: Bridging) -> np.ndarray:
+    """:func:`matched_prestrain` over the discs-only part of the DEM region (the tied discs
+    held), its area from a 257 x 257 grid."""
+    fem = bridging.fem
+
+    def window(p):
+        return dem_region.contains(p) & ~fem.contains(p)
+
+    x0, y0, x1, y1 = dem_region.bounds()
+    g = (np.arange(257) + 0.5) / 257
+    X, Y = np.meshgrid(x0 + g * (x1 - x0), y0 + g * (y1 - y0))
+    area = float(window(np.column_stack([X.ravel(), Y.ravel()])).mean()) * (x1 - x0) * (
+        y1 - y0)
+    return matched_prestrain(pk.positions, pk.radii, bonds, sigma0,
+                             bridging.in_fem(pk.positions), window, area)
+
+
 def _opening(spec, label: str) -> Region2D:
     ex = spec.excavation
     try:
@@ -481,10 +500,17 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     sigma0 = np.array([float(model.insitu_stress.sxx), float(model.insitu_stress.syy),
                        float(model.insitu_stress.sxy)])
     strain0 = strain_of(sigma0, elastic)
+    strain_dem = strain0
+    if np.any(sigma0 != 0) and pk.kind == "random":
+        strain_dem = _matched(pk, bonds, sigma0, dem_region, bridging)
+        pk_notes.append(f"{label}.dem: the random packing's pre-strain set to "
+                        f"{np.array2string(strain_dem, precision=4)} (the uniform strain "
+                        f"{np.array2string(strain0, precision=4)} of D^-1 sigma_0, corrected "
+                        "so that its relaxed state has the mean stress sigma_0)")
     exc = None
     if spec.excavation is not None:
         pk, bonds, exc = _excavate(spec, label, pk, bonds, dem_region, fem_region, bridging,
-                                   strain0)
+                                   strain_dem)
     pos, r = pk.positions, pk.radii
     rmax = float(r.max())
     discs = Discs.from_packing(pos, r, float(mat.density), t)
@@ -571,7 +597,7 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     system.fem.f_ext[fmask] = 0.0
     if np.any(sigma0 != 0):
         # bond pre-strain after the weighting, so that each model carries its share
-        prestrain_bonds(system.sim.discs.x0, system.sim.bonds, strain0)
+        prestrain_bonds(system.sim.discs.x0, system.sim.bonds, strain_dem)
         system.fem.add_initial_stress(sigma0)
     if exc is not None:
         system.base_p[exc.wall] += exc.support
