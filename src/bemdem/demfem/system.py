@@ -35,6 +35,42 @@ from bemdem.fem.explicit import FemModel
 __all__ = ["DemFemSystem"]
 
 _DENSE = 200  # tied particles up to which the tie matrix is inverted densely
+
+
+class _Woodbury:
+    """The tie's multiplier matrix ``A = D_p + N D_n N^T`` (``D_p``, ``D_n`` the inverse
+    masses of the tied particles and of the FE nodes, one component) solved through the
+    nodes, where they are fewer than the particles (elements coarser than the particles):
+
+        A^-1 g = D_p^-1 g - D_p^-1 N_f C^-1 N_f^T D_p^-1 g,
+        C = D_f^-1 + N_f^T D_p^-1 N_f
+
+    (Sherman-Morrison-Woodbury; ``N_f`` the columns of the free nodes the tie reaches, a
+    fixed node's inverse mass being zero).  ``C`` is as small as those nodes and dense;
+    each step is then two sparse mat-vecs and one small dense one, where a sparse
+    factorisation of ``A`` (its rows couple every particle of an element) costs a pair of
+    triangular solves with some 75 000 entries on the tunnel example (0.18 ms a step of
+    0.66).  Needs every tied particle free (``D_p > 0``)."""
+
+    def __init__(self, inv_mp, Nf, Cinv):
+        self.inv_mp, self.Nf, self.NfT, self.Cinv = inv_mp, Nf, Nf.T.tocsr(), Cinv
+
+    @classmethod
+    def build(cls, N, inv_mp, inv_mn):
+        if not np.all(inv_mp > 0):
+            return None
+        reach = np.zeros(N.shape[1], bool)
+        reach[sp.csr_matrix(N).indices] = True
+        cols = np.flatnonzero(reach & (inv_mn > 0))
+        if len(cols) >= 0.5 * len(inv_mp) or len(cols) > 4000:
+            return None
+        Nf = sp.csr_matrix(N)[:, cols].tocsr()
+        C = sp.diags(1.0 / inv_mn[cols]) + Nf.T @ sp.diags(1.0 / inv_mp) @ Nf
+        return cls(inv_mp, Nf, np.linalg.inv(C.toarray()))
+
+    def solve(self, g):
+        y = g / self.inv_mp
+        return y - (self.Nf @ (self.Cinv @ (self.NfT @ y))) / self.inv_mp
 SERIAL_BELOW = 20_000  # particles + FE nodes below which the kernels run on one thread
 
 
@@ -162,6 +198,10 @@ class DemFemSystem:
         self._inv_mn = np.where(f.fix, 0.0, 1.0 / f.mass[:, None])
         self._lu = []
         for c in range(2):
+            woodbury = _Woodbury.build(self.N, self._inv_mp[:, c], self._inv_mn[:, c])
+            if woodbury is not None:
+                self._lu.append((woodbury, None))
+                continue
             A = (sp.diags(self._inv_mp[:, c]) + self.N @ sp.diags(self._inv_mn[:, c])
                  @ self.N.T).tocsc()
             dead = np.asarray(A.diagonal() <= 0).ravel()
