@@ -7,7 +7,7 @@ from scipy.sparse.linalg import spsolve
 from bemdem.demfem.system import _Woodbury
 
 
-def _tie(k=400, nodes=60, seed=0):
+def _tie(k=400, nodes=60, seed=0):  # 60 nodes < 400 / 4
     """Each of k particles on 4 of the nodes, weights summing to one (shape functions)."""
     rng = np.random.default_rng(seed)
     cols = np.array([rng.choice(nodes, 4, replace=False) for _ in range(k)])
@@ -33,8 +33,8 @@ def test_woodbury_solve_is_the_direct_one():
 
 
 def test_woodbury_is_not_used_for_fixed_particles_or_many_nodes():
-    """A fixed tied particle (inverse mass 0) has no ``D_p^-1``; nodes as many as half the
-    particles make the direct solve the cheaper one: both fall back (None)."""
+    """A fixed tied particle (inverse mass 0) has no ``D_p^-1``; nodes as many as a quarter
+    of the particles make the direct solve the cheaper one: both fall back (None)."""
     N, rng = _tie()
     inv_mp = np.ones(N.shape[0])
     inv_mn = np.ones(N.shape[1])

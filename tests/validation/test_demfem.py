@@ -276,6 +276,26 @@ def test_hexagonal_column_flush_has_the_compliance_of_its_parts():
     assert measured / reference == pytest.approx(1.0, rel=1e-3)
 
 
+def test_flush_note_names_each_bare_side():
+    """A DEM region flush on its left (``[-r, W]``) and not on its right: the note names
+    the right side alone; flush on both, no note."""
+    r = 0.0125
+    conditions = [{"on": "base", "displacement": [None, 0.0]},
+                  {"on": "top", "pressure": P}]
+
+    def notes(a, b):
+        setup = demfem([[0, 0.35], [0.5, 0.35], [0.5, 0.5], [0, 0.5]],
+                       [[a, 0], [b, 0], [b, 0.45], [a, 0.45]], packing="hexagonal", r=r,
+                       size=0.025, fem_names=["fem_end", "fright", "top", "fleft"],
+                       dem_names=["base", "dright", "dem_end", "dleft"],
+                       conditions=conditions)
+        return [n for n in setup.system.notes if "beyond the hexagonal" in n]
+
+    one = notes(-r, 0.5)
+    assert len(one) == 1 and "side at x = 0.5 m" in one[0], one
+    assert notes(-r, 0.5 + r) == []
+
+
 @pytest.mark.parametrize("nu", [0.0, 0.2])
 def test_hexagonal_column_not_flush_is_softer_by_its_bare_strips(nu):
     """The same lattice in a region as wide as the FEM zone: its material ends a radius
@@ -285,14 +305,15 @@ def test_hexagonal_column_not_flush_is_softer_by_its_bare_strips(nu):
     compliant by about as much as a continuum of the two geometries solved by fine
     elements (``benchmarks/hex_column_continuum.py``: 0.39% at nu = 0, 0.49% at nu = 0.2;
     measured here 0.63% and 0.75%):
-    between 0.2% and 1.5%, and the builder says so."""
+    between 0.4% and 1%, and the builder says so."""
     r = 0.0125
     setup = solved_column(packing="hexagonal", r=r, size=0.025, nu=nu)
     assert any("beyond the hexagonal lattice's material" in n for n in setup.system.notes), \
         setup.system.notes
-    E_D = hex_lattice_modulus(nu, pinned=False) * 19 / 20  # free sides, as coupled
+    n = round(0.5 / (2 * r))  # discs to a long row
+    E_D = hex_lattice_modulus(nu, pinned=False) * (n - 1) / n  # free sides, as coupled
     measured, reference = hex_segment(setup, r, E_D, nu)
-    assert 0.002 < measured / reference - 1 < 0.015
+    assert 0.004 < measured / reference - 1 < 0.01
 
 
 def test_hexagonal_overlap_error_falls_with_the_particle_size():
@@ -357,12 +378,15 @@ def _rotate(points, deg):
 STRAIN = np.array([[1.0e-5, 0.3e-5], [0.3e-5, -0.5e-5]])  # symmetric: no rotation
 
 
-def patch_block(deg, **kw):
+def patch_block(deg, decimals=None, **kw):
     """A 0.4 x 0.4 block rotated by ``deg``: discs in local t in [0, 0.25], the FEM zone in
     t in [0.15, 0.4]; the overlap is the strip 0.15 < t < 0.25 (4 diameters of r = 0.0125).
-    The structured mesh turns with the block, the lattice stays on the axes."""
+    The structured mesh turns with the block, the lattice stays on the axes.  ``decimals``
+    rounds the corners' coordinates, as a model file would."""
     dem = _rotate([[0, 0], [0.4, 0], [0.4, 0.25], [0, 0.25]], deg)
     fem = _rotate([[0, 0.15], [0.4, 0.15], [0.4, 0.4], [0, 0.4]], deg)
+    if decimals is not None:
+        dem, fem = np.round(dem, decimals), np.round(fem, decimals)
     return demfem(fem, dem, tol=1e-10, **kw)
 
 
@@ -419,13 +443,17 @@ def test_patch_test_inclined_overlap_lagrange_is_exact(packing):
 
 @pytest.mark.parametrize("deg, packing", [(17.0, "square"), (-40.0, "hexagonal"),
                                           (40.0, "square"), (50.0, "square"),
-                                          (15.0, "hexagonal")])
+                                          (15.0, "hexagonal"),
+                                          (np.degrees(np.arctan(1 / 3)), "square"),
+                                          (np.degrees(np.arctan(2 / 3)), "square")])
 def test_patch_test_other_orientations(deg, packing):
     """Whatever the angle at which the overlap cuts the lattice, the weights are made
     consistent (the weighted bonds' and the weighted FEM's shares of a uniform stress
     cancel at every interior node and disc) and a uniform strain passes unchanged, to
     1e-6 of max |u| (measured on 0 to 90 degrees in steps of 5 to 15: 6e-8 to 3.6e-7,
-    except the square lattice at 45, below)."""
+    except the square lattice at 45, below; the square lattice's minor row directions,
+    atan(1/3) and atan(2/3), keep the mesh as given: laid on their rows, 0.63 r and 0.55 r
+    apart, no correction was found)."""
     setup = patch_block(deg, packing=packing)
     assert any(n.startswith("overlap: bridging weights made consistent")
                for n in setup.system.notes), setup.system.notes
@@ -433,30 +461,33 @@ def test_patch_test_other_orientations(deg, packing):
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
 
 
-@pytest.mark.parametrize("deg, packing", [(60.0, "hexagonal"), (45.0, "square")])
-def test_rotated_zone_gets_element_rows_on_the_lattice_rows(deg, packing):
+@pytest.mark.parametrize("deg, packing, decimals", [(60.0, "hexagonal", None),
+                                                    (30.0, "hexagonal", 6),
+                                                    (45.0, "square", 6)])
+def test_rotated_zone_gets_element_rows_on_the_lattice_rows(deg, packing, decimals):
     """A rotated rectangular FEM zone whose end runs along rows of the lattice (a hexagonal
-    lattice's at 60 degrees, a square one's diagonals at 45) is meshed like the
-    axis-aligned one: its end moved between two rows of discs, one row of discs per
-    element row across the overlap, each at its row's middle."""
-    setup = patch_block(deg, packing=packing)
+    lattice's at 60 and 30 degrees, a square one's diagonals at 45), its corners' rounded
+    to micrometres or not, is meshed like the axis-aligned one: its end moved between two
+    rows of discs, one row of discs per element row across the overlap, each at its row's
+    middle (to the rounding)."""
+    setup = patch_block(deg, decimals=decimals, packing=packing)
     assert any("element rows laid on the rows of discs" in n for n in setup.system.notes)
     c, s_ = np.cos(np.radians(deg)), np.sin(np.radians(deg))
     normal = np.array([-s_, c])  # the block's local t axis
     x = setup.sim.discs.x0[setup.system.tied]
-    t_discs = np.unique(np.round(x @ normal, 9))
-    t_nodes = np.unique(np.round(setup.mesh.nodes @ normal, 9))
+    t_discs = np.unique(np.round(x @ normal, 5))
+    t_nodes = np.unique(np.round(setup.mesh.nodes @ normal, 5))
     inside = t_discs[(t_discs > t_nodes.min()) & (t_discs < 0.25)]
     levels = t_nodes[t_nodes < 0.25 + 0.03]
     mids = 0.5 * (levels[1:] + levels[:-1])
-    assert np.abs(inside[:, None] - mids[None, :]).min(axis=1).max() < 1e-9
+    assert np.abs(inside[:, None] - mids[None, :]).min(axis=1).max() < 2e-5
 
 
 @pytest.mark.xfail(strict=True, reason="a square lattice at 45 degrees: no stable "
                    "consistent correction is found (the minimum-norm one on the plain mesh "
                    "has negative bond weights and an indefinite coupled stiffness; on the "
                    "mesh aligned with the diagonal rows the Gauss-Newton stalls at 1.9e-4 "
-                   "of a bond force); the plain weights give 7.9e-4 at the discs and 4.0e-3 "
+                   "of a bond force); the plain weights give 8.1e-4 at the discs and 4.0e-3 "
                    "at the nodes (9.5e-3 and 3.0e-2 before the alignment)")
 def test_patch_test_square_lattice_at_45_degrees():
     setup = patch_block(45.0, packing="square")

@@ -275,10 +275,11 @@ def test_relaxed_support_is_what_the_removed_discs_passed_on():
 
 
 def test_matched_prestrain_gives_the_stress_on_average():
-    """The pre-strain of :func:`matched_prestrain`, relaxed, has the mean Love-Weber stress
-    sigma_0 over the window it was measured on (to round-off: the response is linear),
-    where the plain ``D^-1 sigma_0`` of the calibration misses it by the packing's own
-    anisotropy and sample-to-sample scatter (here by more than 0.5%)."""
+    """The plain ``D^-1 sigma_0`` of the calibration misses the mean stress of a random
+    packing's relaxed state by the packing's own anisotropy and sample-to-sample scatter
+    (here by more than 0.5%), so :func:`matched_prestrain` must correct it, by less than a
+    fifth; the damped DEM relaxed from the matched pre-strain carries sigma_0 on average
+    over the window (to 1%: the relaxation's tolerance and the bonds' non-linearity)."""
     from bemdem.demfem.insitu import _cut_forces, matched_prestrain, relax_prestrain
 
     stress = np.array([-5e6, -1e7, 1e6])
@@ -299,9 +300,20 @@ def test_matched_prestrain_gives_the_stress_on_average():
         s = np.einsum("bi,bj->ij", f, pk.positions[bonds.j[cut]] - pk.positions[bonds.i[cut]])
         return np.array([s[0, 0], s[1, 1], 0.5 * (s[0, 1] + s[1, 0])]) / area
 
-    assert np.allclose(mean_stress(e_star), stress, rtol=0, atol=1e-9 * 1e7)
     plain = mean_stress(strain_of(stress, mat))
     assert np.abs(plain - stress).max() > 5e-3 * 1e7
     # a correction, not another state: within a fifth of the plain strain
     e_plain = strain_of(stress, mat)
     assert np.abs(e_star - e_plain).max() < 0.2 * np.abs(e_plain).max()
+    # the DEM itself, relaxed from it: its bonds' forces (current branch vectors)
+    discs = Discs.from_packing(pk.positions, pk.radii, 2600.0)
+    discs.fix[held] = 1
+    prestrain_bonds(discs.x0, bonds, e_star)
+    sim = Simulation(discs, bonds, ContactLaw(cal.kn, cal.kt), Damping("local", 0.7))
+    run_to_equilibrium(sim, 1e-7, max_steps=200_000)
+    x = discs.x0 + discs.u
+    mid = 0.5 * (x[bonds.i] + x[bonds.j])
+    sel = window(mid)
+    lw = np.einsum("bi,bj->ij", sim._bf[sel], x[bonds.j[sel]] - x[bonds.i[sel]]) / area
+    got = np.array([lw[0, 0], lw[1, 1], 0.5 * (lw[0, 1] + lw[1, 0])])
+    assert np.abs(got - stress).max() < 0.01 * 1e7, got

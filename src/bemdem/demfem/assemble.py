@@ -11,6 +11,7 @@ from bemdem.demfem.overlap import (
     Bridging,
     affine_consistency,
     particle_cells,
+    shape_functions,
     tie_operator,
 )
 from bemdem.demfem.system import DemFemSystem
@@ -63,7 +64,8 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
         raise ModelError("no particle centre lies in the overlap of the DEM region and the "
                          "FEM zone; widen the overlap to a few particle diameters")
     ties = [None]
-    h = float(np.sqrt(np.median(np.abs(mesh.areas()))))
+    holding, _ = shape_functions(mesh, x[tied])  # the elements the tied particles lie in
+    h = float(np.sqrt(np.median(np.abs(mesh.areas()[holding[holding >= 0]]))))
     if h < _CELL_TIE_BELOW * 2.0 * float(np.mean(discs.radius[tied])):
         # elements finer than two particle spacings: the cell tie first (the point tie
         # leaves FE modes between the particles to the FEM's weight alone: a square column
@@ -88,20 +90,27 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
             # a bond with an untied end keeps its full stiffness: the untied discs, all of
             # whose bonds then have weight 1, balance under a uniform strain by themselves
             a_b[~tie_me[bonds.i] | ~tie_me[bonds.j]] = 1.0
-    tie, c = None, None
-    for cells in ties:
+    tie, c, chosen = None, None, None
+    for k, cells in enumerate(ties):
         tie_k = tie_operator(mesh, x[tied], cells)
         if not (bonds.n and consistent and bridging.kind != "none"):
-            tie = tie_k
+            tie, chosen = tie_k, cells
             break
         probe = FemModel(mesh, material, density, discs.thickness, weight=bridging.fem_weight)
+        # a first of two ties is a trial: one attempt (a failing one on a fine hexagonal
+        # column took 55 s with all six)
         c_k = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt, a_b,
                                  tied, tie_k, mesh, d_matrix(material), discs.thickness,
-                                 probe.gauss_weight, bridging.is_fem_end)
+                                 probe.gauss_weight, bridging.is_fem_end,
+                                 attempts=1 if k < len(ties) - 1 else 6)
         if tie is None or c_k.consistent:
-            tie, c = tie_k, c_k
+            tie, c, chosen = tie_k, c_k, cells
         if c_k.consistent:
             break
+    if len(ties) > 1:
+        notes.append("overlap: elements finer than two particle diameters; particles tied "
+                     + ("to the FE field's mean over their cells" if chosen is not None else
+                        "at their centres (only that tie let the weights be made consistent)"))
     if c is not None:
         notes.append(c.note)
         if c.applied:

@@ -411,8 +411,7 @@ class Consistency:
     @property
     def consistent(self) -> bool:
         """Whether uniform strains pass without ghost forces: corrected, or so already."""
-        return self.applied or (self.residual_before == self.residual_after
-                                and np.isfinite(self.residual_before))
+        return self.applied or bool(self.residual_before < 1e-10)
 
 
 def _bond_operators(x0, radius, bi, bj, n):
@@ -442,8 +441,8 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
                        bonds_j: np.ndarray, kn: np.ndarray, kt: np.ndarray,
                        bond_alpha: np.ndarray, tied: np.ndarray, tie: sp.csr_matrix,
                        mesh: FemMesh, D: np.ndarray, thickness: float,
-                       gauss_weight: np.ndarray, is_fem_end, *, max_iter: int = 30
-                       ) -> Consistency:
+                       gauss_weight: np.ndarray, is_fem_end, *, max_iter: int = 30,
+                       attempts: int = 6) -> Consistency:
     """Make the weighted DEM and the weighted FEM balance node by node under every affine
     displacement (the ghost forces of the bridging domain removed).
 
@@ -484,6 +483,8 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     is_fem_end : callable ``pieces [m, 2, 2] -> bool``: which edges of the FEM zone's
         boundary end inside the DEM region (:meth:`Bridging.is_fem_end`); the others are
         the union's outer boundary
+    max_iter, attempts : Gauss-Newton iterations per attempt, and attempts (each makes
+        the unknowns that would soften a Gauss point or weaken a bond dearer)
     """
     from bemdem.fem.explicit import _b_matrices
     from bemdem.fem.mesh import boundary_edges
@@ -635,9 +636,9 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     # the minimum-norm correction may soften a Gauss point of small FEM weight below zero
     # or a bond of small weight to nothing: those unknowns are made dearer, and again
     why = ""
-    for _ in range(6):
+    for _ in range(attempts):
         alpha, xF, first, last = solve(np.concatenate([wF, wB, wT]))
-        if last == first:
+        if first < 1e-10:
             return Consistency(alpha0, None, first, last, False,
                                f"overlap: the bridging weights are consistent as they are "
                                f"(ghost forces of a uniform strain {first:.2e} of a bond "

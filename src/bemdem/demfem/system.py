@@ -62,8 +62,8 @@ class _Woodbury:
         reach = np.zeros(N.shape[1], bool)
         reach[sp.csr_matrix(N).indices] = True
         cols = np.flatnonzero(reach & (inv_mn > 0))
-        if len(cols) >= 0.5 * len(inv_mp) or len(cols) > 4000:
-            return None
+        if len(cols) >= 0.25 * len(inv_mp) or len(cols) > 1000:
+            return None  # the dense node matrix would cost more than the direct solve
         Nf = sp.csr_matrix(N)[:, cols].tocsr()
         C = sp.diags(1.0 / inv_mn[cols]) + Nf.T @ sp.diags(1.0 / inv_mp) @ Nf
         return cls(inv_mp, Nf, np.linalg.inv(C.toarray()))

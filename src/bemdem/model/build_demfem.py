@@ -176,8 +176,8 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     uniform strain when each element row holds whole rows of discs (measured: 1e-11 of
     the displacement aligned, 0.1 to 0.3% with the rows cutting the elements).  So when
     the FEM zone is a rectangle (of any orientation) whose end inside the discs is
-    parallel to rows of the lattice (rows of disc centres at least half a radius apart:
-    a square lattice's along its axes and diagonals, a hexagonal one's along its three
+    parallel to rows of the lattice (rows of disc centres at least a radius apart: a
+    square lattice's along its axes and diagonals, a hexagonal one's along its three
     directions and the three between them), that end moves to the nearest boundary
     between two rows (it is no physical boundary), each row of elements across the
     overlap holds one row of discs at its middle (two rows per element read 1e-4 off:
@@ -196,9 +196,11 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     vec = sides[:, 1] - sides[:, 0]
     length = np.linalg.norm(vec, axis=1)
     scale = float(length.max())
-    tol = 1e-9 * scale
-    unit = vec / np.maximum(length, 1e-300)[:, None]
-    if np.abs(np.einsum("ij,ij->i", unit, np.roll(unit, -1, axis=0))).max() > 1e-9:
+    tol = 1e-6 * scale  # coordinates typed into a model file are rounded
+    if length.min() <= tol:
+        return None
+    unit = vec / length[:, None]
+    if np.abs(np.einsum("ij,ij->i", unit, np.roll(unit, -1, axis=0))).max() > 1e-5:
         return None  # not a rectangle
     names = f.boundary.edge_names()
     r = float(pk.radii.min())
@@ -215,11 +217,14 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     width = float(length[k])
     y_far = float(((poly - a) @ e2).max())
     t = np.sort((pk.positions - a) @ e2)
-    cut = np.flatnonzero(np.diff(t) > 1e-7 * r)
+    cut = np.flatnonzero(np.diff(t) > 1e-3 * r)
     groups = np.split(t, cut + 1)
     rows = np.array([g.mean() for g in groups])
-    if len(rows) < 2 or np.diff(rows).min() < 0.5 * r:
-        return None  # the lattice has no rows along the end
+    if len(rows) < 2 or np.diff(rows).min() < 0.95 * r:
+        # no rows along the end, or only a minor direction's, a square lattice's at
+        # atan(1/3) or atan(2/3) (rows 0.63 r and 0.55 r apart): laid on those, the
+        # consistency correction is not found (measured), on the mesh as given it is
+        return None
     sp = float(np.median(np.diff(rows)))
     bounds = np.concatenate([[rows[0] - sp / 2], 0.5 * (rows[1:] + rows[:-1]),
                              [rows[-1] + sp / 2]])
@@ -248,8 +253,14 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     if len(counts) > 1:
         return None
     nx = counts.pop() if counts else max(1, int(np.ceil(width / float(f.size) - 1e-9)))
-    S, T = np.meshgrid(np.linspace(0.0, width, nx + 1), ys)
-    nodes = a + S.ravel()[:, None] * e1 + T.ravel()[:, None] * e2
+    # bilinear over the zone's own corners (the end moved), so that the nodes of its
+    # edges lie on them whatever the rounding of the corners' coordinates
+    c00, c10 = a + y_new * e2, poly[(k + 1) % 4] + y_new * e2
+    c11, c01 = poly[(k + 2) % 4], poly[(k + 3) % 4]
+    xi, eta = np.meshgrid(np.linspace(0.0, 1.0, nx + 1), (ys - y_new) / (ys[-1] - y_new))
+    xi, eta = xi.ravel()[:, None], eta.ravel()[:, None]
+    nodes = ((1 - xi) * (1 - eta) * c00 + xi * (1 - eta) * c10 + xi * eta * c11
+             + (1 - xi) * eta * c01)
     ids = np.arange(len(nodes)).reshape(len(ys), nx + 1)
     q = np.column_stack([ids[:-1, :-1].ravel(), ids[:-1, 1:].ravel(), ids[1:, 1:].ravel(),
                          ids[1:, :-1].ravel()])
@@ -355,16 +366,19 @@ def _flush_note(bridging: Bridging, pk: Packing, label: str) -> str | None:
         return None
     _, i = cKDTree(pk.positions).query(mid[side])
     bare = np.abs(pk.positions[i, 0] - mid[side, 0])
-    if bare.min() <= 0.5 * r:
+    x_side = np.round(mid[side, 0], 9)
+    sides = {float(x): float(bare[x_side == x].min()) for x in np.unique(x_side)}
+    sides = {x: b for x, b in sides.items() if b > 0.5 * r}  # each side on its own
+    if not sides:
         return None
-    xs = np.unique(np.round(mid[side][bare > 0.5 * r, 0], 9))
+    xs, gap = list(sides), max(sides.values())
     where = ("side at x = " if len(xs) == 1 else "sides at x = ") + \
         ", ".join(f"{x:.6g}" for x in xs)
     verb = "lies" if len(xs) == 1 else "lie"
-    return (f"{label}: the FEM zone's {where} m {verb} {bare.min():.3g} m beyond the hexagonal "
+    return (f"{label}: the FEM zone's {where} m {verb} {gap:.3g} m beyond the hexagonal "
             "lattice's material in the overlap (across its rows the lattice ends at the "
             "centres of its edge discs): there the FEM's share carries alone and the coupled "
-            f"body is softer; a DEM region wider by {bare.min():.3g} m "
+            f"body is softer; a DEM region wider by {gap:.3g} m "
             f"{'on that side' if len(xs) == 1 else 'on those sides'} makes them flush")
 
 
@@ -503,10 +517,11 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     strain_dem = strain0
     if np.any(sigma0 != 0) and pk.kind == "random":
         strain_dem = _matched(pk, bonds, sigma0, dem_region, bridging)
+        fmt = ", ".join  # (eps_xx, eps_yy, gamma_xy) to 4 digits
         pk_notes.append(f"{label}.dem: the random packing's pre-strain set to "
-                        f"{np.array2string(strain_dem, precision=4)} (the uniform strain "
-                        f"{np.array2string(strain0, precision=4)} of D^-1 sigma_0, corrected "
-                        "so that its relaxed state has the mean stress sigma_0)")
+                        f"({fmt(f'{v:.4g}' for v in strain_dem)}) where D^-1 sigma_0 is "
+                        f"({fmt(f'{v:.4g}' for v in strain0)}), so that its relaxed state "
+                        "has the mean stress sigma_0")
     exc = None
     if spec.excavation is not None:
         pk, bonds, exc = _excavate(spec, label, pk, bonds, dem_region, fem_region, bridging,
