@@ -236,7 +236,12 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
     files = summary["files"]
     probes = [(pr.name, p) for pr in model.output.probes for p in pr.points]
     probe_pts = np.array([p for _, p in probes]) if probes else None
-    mine = setup.contains(probe_pts) if probes else None
+    owners = None
+    if probes:
+        from bemdem.model.build import locate_probes
+
+        bems = {n: p.region for n, p in partners.items() if isinstance(p, BemPartner)}
+        owners = np.array([o for o, _ in locate_probes(model, bems, dems)])  # as probes.csv
     grc: list[dict] = []
     broken_before = [0, 0]
 
@@ -264,15 +269,14 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
         if probes:
             u = np.full((len(probes), 2), np.nan)
             s = np.full((len(probes), 3), np.nan)
-            sel = np.flatnonzero(mine)
-            if sel.size:
-                u[sel], s[sel], _ = demfem_probes(setup, probe_pts[sel],
-                                                  model.output.measure_radius)
-            for p in partners.values():  # the rest from the BEM regions they lie in
-                rest = np.flatnonzero(~mine & np.isnan(u[:, 0]))
-                if rest.size and isinstance(p, BemPartner):
-                    ub, sb, _ = evaluate(p.region, p.solution(), probe_pts[rest], check=False)
-                    u[rest], s[rest] = ub, sb
+            for owner in np.unique(owners):
+                sel = np.flatnonzero(owners == owner)
+                p = partners.get(owner)
+                if owner == name:
+                    u[sel], s[sel], _ = demfem_probes(setup, probe_pts[sel],
+                                                      model.output.measure_radius)
+                elif isinstance(p, BemPartner):
+                    u[sel], s[sel], _ = evaluate(p.region, p.solution(), probe_pts[sel])
             files.append(write_probes_csv(out_dir / f"probes_{tag}.csv",
                                           [n for n, _ in probes], probe_pts, u, s).name)
         prog.note(f"  stage {k}: support {rec['support']:.3g}, "

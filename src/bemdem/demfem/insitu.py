@@ -100,35 +100,37 @@ def relax_prestrain(positions, radii, bonds: Bonds, strain, held) -> np.ndarray:
     diagonal) keeps clusters with no held disc determinate.
     """
     from scipy.sparse import identity
-    from scipy.sparse.linalg import spsolve
+    from scipy.sparse.linalg import splu
 
     from bemdem.dem.calibrate import network_stiffness
 
     pos = np.asarray(positions, float)
     n = len(pos)
-    u = np.zeros((n, 3))
+    strains = np.atleast_2d(np.asarray(strain, float))
+    u = np.zeros((len(strains), n, 3))
     if bonds.n == 0:
-        return u
+        return u if np.ndim(strain) == 2 else u[0]
     intact = np.flatnonzero(bonds.state == 0)
     i, j = bonds.i[intact], bonds.j[intact]
     kn, kt = bonds.kn[intact], bonds.kt[intact]
     K, gn, gt, dofs = network_stiffness(pos, np.asarray(radii, float),
                                         np.column_stack([i, j]), kn, kt)
-    fn, ft, _, _, _, _ = _affine(pos, i, j, kn, kt, strain)
-    F = np.zeros(3 * n)
-    np.add.at(F, dofs, gn * fn[:, None] + gt * ft[:, None])
     free = np.ones((n, 3), bool)
     free[np.asarray(held, bool)] = False
     free = np.flatnonzero(free.ravel())
     Kff = K[free][:, free].tocsc()
     shift = 1e-12 * float(np.mean(Kff.diagonal())) if Kff.shape[0] else 0.0
-    uf = spsolve(Kff + shift * identity(Kff.shape[0], format="csc"), -F[free])
-    u.ravel()[free] = uf
-    return u
+    lu = splu(Kff + shift * identity(Kff.shape[0], format="csc"))  # once for all strains
+    for m, e in enumerate(strains):
+        fn, ft, _, _, _, _ = _affine(pos, i, j, kn, kt, e)
+        F = np.zeros(3 * n)
+        np.add.at(F, dofs, gn * fn[:, None] + gt * ft[:, None])
+        u[m].ravel()[free] = lu.solve(-F[free])
+    return u if np.ndim(strain) == 2 else u[0]
 
 
-def matched_prestrain(positions, radii, bonds: Bonds, stress, held, window, area: float
-                      ) -> np.ndarray:
+def matched_prestrain(positions, radii, bonds: Bonds, stress, held, window, area: float,
+                      responses: bool = False):
     """The uniform pre-strain whose relaxed state has the mean stress ``stress``.
 
     A random packing relaxes away from the affine pre-strain (:func:`relax_prestrain`),
@@ -141,7 +143,8 @@ def matched_prestrain(positions, radii, bonds: Bonds, stress, held, window, area
     by a quarter more than the rest).  Here the relaxed state's Love-Weber stress
     ``sigma = (1 / A) sum_b f_b (x) l_b`` over the bonds whose midpoints are in ``window``
     (``points -> bool``, of area ``area``) is measured for the three unit strains, ``M``
-    (3 x 3, Voigt), and ``M^-1 sigma_0`` returned.
+    (3 x 3, Voigt), and ``M^-1 sigma_0`` returned (with ``responses``, also the relaxed
+    displacements [n, 3] of that pre-strain, the unit responses combined: it is linear).
     """
     pos = np.asarray(positions, float)
     intact = bonds.state == 0
@@ -152,16 +155,18 @@ def matched_prestrain(positions, radii, bonds: Bonds, stress, held, window, area
     cut = np.zeros(bonds.n, bool)
     cut[sel] = True
     M = np.zeros((3, 3))
+    unit = 1e-4 * np.eye(3)
+    U = relax_prestrain(pos, radii, bonds, unit, held)
     for k in range(3):
-        e = np.zeros(3)
-        e[k] = 1e-4
-        u = relax_prestrain(pos, radii, bonds, e, held)
-        f = _cut_forces(pos, np.asarray(radii, float), bonds, cut, e, u)
+        f = _cut_forces(pos, np.asarray(radii, float), bonds, cut, unit[k], U[k])
         l = pos[bonds.j[cut]] - pos[bonds.i[cut]]
         sig = np.einsum("bi,bj->ij", f, l) / area
         M[:, k] = [sig[0, 0], sig[1, 1], 0.5 * (sig[0, 1] + sig[1, 0])]
     M /= 1e-4
-    return np.linalg.solve(M, np.asarray(stress, float).reshape(3))
+    e_star = np.linalg.solve(M, np.asarray(stress, float).reshape(3))
+    if responses:
+        return e_star, np.einsum("k,knd->nd", e_star / 1e-4, U)
+    return e_star
 
 
 def _cut_forces(pos, radii, bonds: Bonds, cut, strain, relaxed):

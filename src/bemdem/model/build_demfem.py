@@ -281,9 +281,9 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
 
 
 def _matched(pk: Packing, bonds: Bonds, sigma0, dem_region: Region2D,
-             bridging: Bridging) -> np.ndarray:
+             bridging: Bridging):
     """:func:`matched_prestrain` over the discs-only part of the DEM region (the tied discs
-    held), its area from a 257 x 257 grid."""
+    held), its area from a 257 x 257 grid: ``(pre-strain, its relaxed displacements)``."""
     fem = bridging.fem
 
     def window(p):
@@ -295,7 +295,7 @@ def _matched(pk: Packing, bonds: Bonds, sigma0, dem_region: Region2D,
     area = float(window(np.column_stack([X.ravel(), Y.ravel()])).mean()) * (x1 - x0) * (
         y1 - y0)
     return matched_prestrain(pk.positions, pk.radii, bonds, sigma0,
-                             bridging.in_fem(pk.positions), window, area)
+                             bridging.in_fem(pk.positions), window, area, responses=True)
 
 
 def _opening(spec, label: str) -> Region2D:
@@ -310,8 +310,9 @@ def _opening(spec, label: str) -> Region2D:
 
 
 def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
-              fem_region: Region2D, bridging: Bridging, strain0):
-    """Take the opening's discs out; their bonds' in-situ forces become the support."""
+              fem_region: Region2D, bridging: Bridging, strain0, relaxed=None):
+    """Take the opening's discs out; their bonds' in-situ forces become the support (in the
+    ``relaxed`` state [n, 3] if given, else the one :func:`relax_prestrain` finds)."""
     from dataclasses import replace
 
     opening = _opening(spec, label)
@@ -328,8 +329,8 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
                          "must be made of discs only")
     offset = wall_offset(pk.positions, bonds, opening, 2.0 * float(np.mean(pk.radii)))
     tied = bridging.in_fem(pk.positions)
-    relaxed = None if pk.kind in ("square", "hexagonal") else relax_prestrain(
-        pk.positions, pk.radii, bonds, strain0, tied)
+    if relaxed is None and pk.kind not in ("square", "hexagonal"):
+        relaxed = relax_prestrain(pk.positions, pk.radii, bonds, strain0, tied)
     try:
         keep, kept, wall, support = excavate(pk.positions, pk.radii, bonds, opening, strain0,
                                              weight=bridging.alpha, offset=offset,
@@ -514,9 +515,9 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     sigma0 = np.array([float(model.insitu_stress.sxx), float(model.insitu_stress.syy),
                        float(model.insitu_stress.sxy)])
     strain0 = strain_of(sigma0, elastic)
-    strain_dem = strain0
+    strain_dem, relaxed = strain0, None
     if np.any(sigma0 != 0) and pk.kind == "random":
-        strain_dem = _matched(pk, bonds, sigma0, dem_region, bridging)
+        strain_dem, relaxed = _matched(pk, bonds, sigma0, dem_region, bridging)
         fmt = ", ".join  # (eps_xx, eps_yy, gamma_xy) to 4 digits
         pk_notes.append(f"{label}.dem: the random packing's pre-strain set to "
                         f"({fmt(f'{v:.4g}' for v in strain_dem)}) where D^-1 sigma_0 is "
@@ -525,7 +526,7 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
     exc = None
     if spec.excavation is not None:
         pk, bonds, exc = _excavate(spec, label, pk, bonds, dem_region, fem_region, bridging,
-                                   strain_dem)
+                                   strain_dem, relaxed)
     pos, r = pk.positions, pk.radii
     rmax = float(r.max())
     discs = Discs.from_packing(pos, r, float(mat.density), t)
