@@ -179,6 +179,7 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict,
             raise SolverError(f"subdomain '{name}': non-finite boundary solution")
     files = summary["files"]
     from bemdem.output import write_boundary_vtk, write_probes_csv
+    from bemdem.probing import probe_values
 
     if dems:
         from bemdem import dem_run
@@ -228,21 +229,11 @@ def _run(model: Model, out_dir: Path, prog: _Progress, summary: dict,
                 names += [pr.name] * len(pr.points)
             pts = np.array([p for _, p in probes])
             owners = np.array([o for o, _ in probes])
-            u = np.full((len(pts), 2), np.nan)
-            s = np.full((len(pts), 3), np.nan)
-            for name, reg in regions.items():
-                sel = owners == name
-                if np.any(sel):
-                    u[sel], s[sel], _ = evaluate(reg, solutions[name], pts[sel])
-            for name, setup in dem_results.items():
-                sel = owners == name
-                if np.any(sel):
-                    if hasattr(setup, "mesh"):
-                        from bemdem.demfem_run import demfem_probes as probe_fn
-                    else:
-                        probe_fn = dem_run.dem_probes
-                    u[sel], s[sel], rad = probe_fn(setup, pts[sel], model.output.measure_radius)
-                    summary["subdomains"][name]["probe_measure_radius"] = rad
+            u, s, radii = probe_values(
+                owners, pts, {n: (reg, solutions[n]) for n, reg in regions.items()},
+                dem_results, model.output.measure_radius)
+            for name, rad in radii.items():
+                summary["subdomains"][name]["probe_measure_radius"] = rad
             files.append(write_probes_csv(out_dir / "probes.csv", names, pts, u, s).name)
     curves = None
     if model.reference is not None and model.reference.kind == "uniaxial":

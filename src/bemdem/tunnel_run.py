@@ -226,8 +226,9 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
                    dem_progress=None) -> None:
     """Install, run the stages (recording each), and evaluate; fills ``summary``."""
     from bemdem.dem.output import write_bonds_vtk, write_particles_vtk
-    from bemdem.demfem_run import demfem_probes, write_fem_vtk
+    from bemdem.demfem_run import write_fem_vtk
     from bemdem.output import write_boundary_vtk, write_probes_csv
+    from bemdem.probing import probe_values
 
     name = excavated(dems)
     setup = dems[name]
@@ -267,16 +268,10 @@ def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summar
                         out_dir / f"{bname}_boundary_{tag}.vtu", p.region.mesh, sol.u,
                         p.region.total_traction(sol)).name)
         if probes:
-            u = np.full((len(probes), 2), np.nan)
-            s = np.full((len(probes), 3), np.nan)
-            for owner in np.unique(owners):
-                sel = np.flatnonzero(owners == owner)
-                p = partners.get(owner)
-                if owner == name:
-                    u[sel], s[sel], _ = demfem_probes(setup, probe_pts[sel],
-                                                      model.output.measure_radius)
-                elif isinstance(p, BemPartner):
-                    u[sel], s[sel], _ = evaluate(p.region, p.solution(), probe_pts[sel])
+            bem_sols = {n: (p.region, p.solution()) for n, p in partners.items()
+                        if isinstance(p, BemPartner) and np.any(owners == n)}
+            u, s, _ = probe_values(owners, probe_pts, bem_sols, {name: setup},
+                                   model.output.measure_radius)
             files.append(write_probes_csv(out_dir / f"probes_{tag}.csv",
                                           [n for n, _ in probes], probe_pts, u, s).name)
         prog.note(f"  stage {k}: support {rec['support']:.3g}, "

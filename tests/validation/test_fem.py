@@ -110,3 +110,16 @@ def test_stress_anywhere_in_an_element_is_the_uniform_state(kind):
     tr = eps[0, 0] + eps[1, 1]
     want = [lam * tr + 2 * G * eps[0, 0], lam * tr + 2 * G * eps[1, 1], 2 * G * eps[0, 1]]
     np.testing.assert_allclose(s, np.tile(want, (20, 1)), rtol=1e-9, atol=1e-9 * abs(want[1]))
+
+
+def test_assembled_stiffness_gives_the_internal_forces():
+    """``stiffness_matrix() u`` is the kernels' ``K u`` for any displacement (weights
+    included), and it is symmetric."""
+    mesh = rectangle_mesh(0.0, 0.0, 1.0, 0.6, 0.2, "quad4")
+    fem = FemModel(mesh, Elastic(1e10, 0.25, "strain"), 2600.0,
+                   weight=lambda p: 0.3 + 0.7 * p[:, 0])
+    u = np.random.default_rng(1).normal(size=mesh.nodes.shape)
+    K = fem.stiffness_matrix()
+    assert np.allclose(K @ u.ravel(), fem.internal_forces(u).ravel(), rtol=1e-12,
+                       atol=1e-12 * np.abs(K).max())
+    assert abs(K - K.T).max() < 1e-9 * abs(K).max()

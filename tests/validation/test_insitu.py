@@ -311,9 +311,8 @@ def test_matched_prestrain_gives_the_stress_on_average():
     prestrain_bonds(discs.x0, bonds, e_star)
     sim = Simulation(discs, bonds, ContactLaw(cal.kn, cal.kt), Damping("local", 0.7))
     run_to_equilibrium(sim, 1e-7, max_steps=200_000)
-    x = discs.x0 + discs.u
-    mid = 0.5 * (x[bonds.i] + x[bonds.j])
-    sel = window(mid)
-    lw = np.einsum("bi,bj->ij", sim._bf[sel], x[bonds.j[sel]] - x[bonds.i[sel]]) / area
-    got = np.array([lw[0, 0], lw[1, 1], 0.5 * (lw[0, 1] + lw[1, 0])])
+    from bemdem.dem.measure import mean_stress
+
+    lw = mean_stress(sim, window, area)
+    got = np.array([lw[0, 0], lw[1, 1], lw[0, 1]])
     assert np.abs(got - stress).max() < 0.01 * 1e7, got

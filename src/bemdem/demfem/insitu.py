@@ -174,13 +174,15 @@ def _cut_forces(pos, radii, bonds: Bonds, cut, strain, relaxed):
     the bond's linear response to the ``relaxed`` displacements [n, 3] if given."""
     ci, cj = bonds.i[cut], bonds.j[cut]
     kn, kt = bonds.kn[cut], bonds.kt[cut]
-    fn, ft, n, t, d, _ = _affine(pos, ci, cj, kn, kt, strain)
+    fn, ft, n, t, _, _ = _affine(pos, ci, cj, kn, kt, strain)
     if relaxed is not None and len(ci):
-        du = relaxed[cj, :2] - relaxed[ci, :2]
-        li = d * radii[ci] / (radii[ci] + radii[cj])
-        fn = fn + kn * np.einsum("bk,bk->b", n, du)
-        ft = ft + kt * (np.einsum("bk,bk->b", t, du)
-                        - li * relaxed[ci, 2] - (d - li) * relaxed[cj, 2])
+        from bemdem.dem.calibrate import network_stiffness
+
+        # the bonds' stretch and slide of network_stiffness (its lever arms are the kernels')
+        _, gn, gt, dofs = network_stiffness(pos, radii, np.column_stack([ci, cj]), kn, kt)
+        ue = np.asarray(relaxed, float).ravel()[dofs]
+        fn = fn + kn * np.einsum("bk,bk->b", gn, ue)
+        ft = ft + kt * np.einsum("bk,bk->b", gt, ue)
     return fn[:, None] * n + ft[:, None] * t
 
 

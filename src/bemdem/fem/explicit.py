@@ -212,6 +212,18 @@ class FemModel:
         K.gather_nodal(self._fe, self._ptr, self._slot, f)
         return f
 
+    def stiffness_matrix(self):
+        """The assembled stiffness ``K`` [2n, 2n] (scipy CSR, dofs ``2 I + c``) of the
+        element matrices ``Ke`` (bridging weights and corrections included), for static
+        solves."""
+        import scipy.sparse as sp
+
+        m = 2 * self.mesh.elements.shape[1]
+        dofs = (2 * self.mesh.elements[:, :, None] + np.arange(2)).reshape(-1, m)
+        n = 2 * self.mesh.nodes.shape[0]
+        return sp.csr_matrix((self.Ke.ravel(), (np.repeat(dofs, m, axis=1).ravel(),
+                                                np.tile(dofs, (1, m)).ravel())), shape=(n, n))
+
     def strain_energy(self) -> float:
         """``u . K u / 2``, J."""
         return 0.5 * float(np.sum(self.internal_forces() * self.u))
