@@ -461,6 +461,29 @@ def test_patch_test_other_orientations(deg, packing):
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
 
 
+@pytest.mark.parametrize("deg, packing, size", [
+    (30.0, "square", 0.03), (40.0, "square", 0.03), (45.0, "square", 0.045),
+    (10.0, "hexagonal", 0.03), (0.0, "hexagonal", 0.03), (30.0, "hexagonal", 0.045)])
+def test_patch_test_other_element_sizes_with_the_rotations_of_a_wide_band_held(deg, packing,
+                                                                               size):
+    """Elements of 1.2 and 1.8 particle diameters, the uniform strain imposed on a band 0.1
+    wide (twice the usual: it holds tied discs' rotations at zero too).  The corrected
+    weights balance every disc at the continuum's rotation (none, the strain being
+    symmetric), so holding rotations disturbs nothing: uniform strain out to 1e-6 of max
+    |u| and the tied discs unturned to 1e-3 of the strain (measured 7.6e-8 to 2.2e-7, and
+    5e-7 to 2.2e-6 of the strain: the relaxation's tolerance).  With the rotations as
+    unknowns of the correction, as before, the exact state had tied discs turned by up to
+    0.24 gamma and this read 1e-5 to 3e-4 off.  The square lattice at 45 degrees passes
+    with elements of 1.8 diameters, not with 1 (below)."""
+    setup = patch_block(deg, packing=packing, size=size)
+    assert any(n.startswith("overlap: bridging weights made consistent")
+               for n in setup.system.notes), setup.system.notes
+    err_p, err_n, _ = run_patch(setup, band=0.1)
+    assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
+    theta = setup.system.sim.discs.theta[setup.system.tied]
+    assert np.abs(theta).max() < 1e-3 * np.abs(STRAIN).max(), np.abs(theta).max()
+
+
 @pytest.mark.parametrize("deg, packing, decimals", [(60.0, "hexagonal", None),
                                                     (30.0, "hexagonal", 6),
                                                     (45.0, "square", 6)])
@@ -483,12 +506,12 @@ def test_rotated_zone_gets_element_rows_on_the_lattice_rows(deg, packing, decima
     assert np.abs(inside[:, None] - mids[None, :]).min(axis=1).max() < 2e-5
 
 
-@pytest.mark.xfail(strict=True, reason="a square lattice at 45 degrees: no stable "
-                   "consistent correction is found (the minimum-norm one on the plain mesh "
-                   "has negative bond weights and an indefinite coupled stiffness; on the "
-                   "mesh aligned with the diagonal rows the Gauss-Newton stalls at 1.9e-4 "
-                   "of a bond force); the plain weights give 8.1e-4 at the discs and 4.0e-3 "
-                   "at the nodes (9.5e-3 and 3.0e-2 before the alignment)")
+@pytest.mark.xfail(strict=True, reason="a square lattice at 45 degrees with elements of one "
+                   "diameter: no stable consistent correction is found (the minimum-norm "
+                   "one balances every row but has bond weights down to -0.45 and an "
+                   "indefinite coupled stiffness, -5.8e-5 of its largest eigenvalue); the "
+                   "plain weights give 7.5e-4 at the discs and 3.0e-3 at the nodes (with "
+                   "elements of 1.2 and 1.8 diameters it passes: 9.7e-8, 9.4e-8)")
 def test_patch_test_square_lattice_at_45_degrees():
     setup = patch_block(45.0, packing="square")
     err_p, err_n, _ = run_patch(setup)

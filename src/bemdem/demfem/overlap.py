@@ -454,11 +454,16 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     of force in both parts) by corrections that keep both parts elastic (symmetric):
 
     - a symmetric stiffness ``dD_g`` added to the FEM integrand at every Gauss point of the
-      overlap's elements;
+      overlap's elements and of the ring of elements around them (where the FEM's weight
+      is large, so that a correction there keeps it positive);
     - the weights of the bonds between tied discs (those with an untied end keep weight 1,
-      so that the untied discs, all of whose bonds then have weight 1, stay balanced);
-    - the tied discs' rotations under the unit strains are unknowns too (a disc's moment
-      must balance; with its rotation free it balances at some rotation).
+      so that the untied discs, all of whose bonds then have weight 1, stay balanced).
+
+    The discs keep the continuum's rotation (none under a symmetric strain): their moments
+    must balance at it, through the bond weights.  (Rotations as further unknowns, as
+    before, made the exact state one with the tied discs turned by up to 0.24 gamma under
+    a shear gamma: a patch test holding the rotations of a wider band of discs at zero then
+    read 1e-4 to 3e-4 off; with the rotations kept, 1e-14 in a static solve.)
 
     A symmetric FE stress alone cannot do it: it carries no net "reciprocal flux" (the
     quantity sum_k int phi c_k . sigma_k n across the overlap, conserved by any symmetric
@@ -469,10 +474,10 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     except within one element of the union's outer boundary (there the residual of an
     affine field is the boundary traction, which the two parts represent differently).
     The minimum-norm correction (bond weights penalised relative to their weight, FE
-    stiffness relative to the FEM's weight) is found by Gauss-Newton (the residual is
-    bilinear in weights and rotations).  Applied only when the unit-weight DEM balances
-    its interior discs under an affine field (lattices): for a packing whose own affine
-    state is not an equilibrium there is no affine patch test to pass.
+    stiffness relative to the FEM's weight) is one linear solve (the residual is linear
+    in the unknowns; a second step takes up round-off).  Applied only when the unit-weight
+    DEM balances its interior discs under an affine field (lattices): for a packing whose
+    own affine state is not an equilibrium there is no affine patch test to pass.
 
     Parameters
     ----------
@@ -483,8 +488,8 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     is_fem_end : callable ``pieces [m, 2, 2] -> bool``: which edges of the FEM zone's
         boundary end inside the DEM region (:meth:`Bridging.is_fem_end`); the others are
         the union's outer boundary
-    max_iter, attempts : Gauss-Newton iterations per attempt, and attempts (each makes
-        the unknowns that would soften a Gauss point or weaken a bond dearer)
+    max_iter, attempts : minimum-norm steps per attempt, and attempts (each makes the
+        unknowns that would soften a Gauss point or weaken a bond dearer)
     """
     from bemdem.fem.explicit import _b_matrices
     from bemdem.fem.mesh import boundary_edges
@@ -527,6 +532,13 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     zone = np.zeros(len(conn), bool)
     zone[elem_p] = True
     zone |= (gauss_weight < 1.0 - 1e-12).any(axis=1)
+    # and the elements around them, where the FEM's weight is large: room for a
+    # correction that keeps it positive (measured: a square lattice at 40 degrees to the
+    # overlap with elements of 1.2 diameters, and a hexagonal one at 0 and 30 degrees with
+    # 1.2 and 1.8, found no stable correction without this ring and one with it)
+    ring = np.zeros(nn, bool)
+    ring[conn[zone].ravel()] = True
+    zone |= ring[conn].any(axis=1)
     be = boundary_edges(mesh)
     outer = ~np.asarray(is_fem_end(X[be]), bool)
     near = np.zeros(nn, bool)
@@ -547,11 +559,6 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     cons = in_zone & ~near
     mcons = tied[~near[conn[elem_p]].any(axis=1)]
     adjustable = np.flatnonzero(is_tied[bonds_i] & is_tied[bonds_j])
-    touch_untied = np.zeros(n, bool)
-    cross = ~is_tied[bonds_i] | ~is_tied[bonds_j]
-    touch_untied[bonds_i[cross]] = True
-    touch_untied[bonds_j[cross]] = True
-    rot = mcons[~touch_untied[mcons]]
     if not cons.any() or len(adjustable) == 0:
         return unchanged("overlap: no node or bond to balance")
 
@@ -585,42 +592,35 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     gwz = gauss_weight[ez].ravel()
     wF = np.repeat(gwz + 1e-2, 6) ** 2
     wB = 0.1 * (alpha0[adjustable] + 1e-2) ** 2
-    wT = np.ones(3 * len(rot))
     nB = len(adjustable)
-    blocks = [(0, nF), (nF, nF + nB), (nF + nB, nF + nB + 3 * len(rot))]
+    blocks = [(0, nF), (nF, nF + nB)]
+    # the residual is linear in the unknowns: its columns for the bond weights
+    units = [_affine(x0, eps) for eps in _STRAINS]
+    A = sp.hstack([sp.vstack(AF), sp.vstack([
+        S @ (-(Bn.T @ sp.diags(kn * (Bn @ u)) + Bt.T @ sp.diags(kt * (Bt @ u)))).tocsc()[
+            :, adjustable] for u in units])]).tocsr()
 
     def solve(W):
-        """Gauss-Newton from the given weights: (alpha, xF, first, last residual)."""
+        """Minimum-norm steps (a second one for round-off): (alpha, xF, first, last)."""
         alpha = alpha0.copy()
-        theta = np.zeros((3, n))
         xF = np.zeros(nF)
         first = last = np.inf
+        cn = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
+        for lo, hi in blocks:
+            if hi > lo:
+                cn[lo:hi] = max(float(np.median(cn[lo:hi])), 1e-300)
         for _ in range(max_iter + 1):
             KD = (Bn.T @ sp.diags(kn * alpha) @ Bn + Bt.T @ sp.diags(kt * alpha) @ Bt).tocsc()
-            res, blocks_B, blocks_T = [], [], []
-            for k, eps in enumerate(_STRAINS):
-                u = _affine(x0, eps)
-                u[2::3] = theta[k]
-                res.append(S @ (-(KD @ u)) + fem_rows[k] + AF[k] @ xF)
-                G = -(Bn.T @ sp.diags(kn * (Bn @ u)) + Bt.T @ sp.diags(kt * (Bt @ u)))
-                blocks_B.append(S @ G.tocsc()[:, adjustable])
-                blocks_T.append(S @ (-KD[:, 3 * rot + 2]))
-            r = np.concatenate(res)
-            last = float(np.abs(r).max()) / fscale
+            r = np.concatenate([S @ (-(KD @ u)) + fem_rows[k] + AF[k] @ xF
+                                for k, u in enumerate(units)])
+            before, last = last, float(np.abs(r).max()) / fscale
             if first == np.inf:
                 first = last
-            if last < 1e-12:
-                break
-            A = sp.hstack([sp.vstack(AF), sp.vstack(blocks_B),
-                           sp.block_diag(blocks_T) if len(rot) else
-                           sp.csr_matrix((len(r), 0))]).tocsr()
+            if last < 1e-12 or last > 0.5 * before:
+                break  # exact, or no longer improving: the rows are not all reachable
             # each kind of unknown in units of its typical effect (columns of one kind
             # differ in size by their geometry only; a column-wise scale would blow up
             # unknowns that barely act on the balanced rows)
-            cn = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
-            for lo, hi in blocks:
-                if hi > lo:
-                    cn[lo:hi] = max(float(np.median(cn[lo:hi])), 1e-300)
             scale = np.sqrt(W) / cn
             An = A @ sp.diags(scale)
             AA = (An @ An.T).tocsc()
@@ -629,15 +629,13 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
             dx = scale * (An.T @ y)
             xF += dx[:nF]
             alpha[adjustable] += dx[nF:nF + nB]
-            if len(rot):
-                theta[:, rot] += dx[nF + nB:].reshape(3, len(rot))
         return alpha, xF, first, last
 
     # the minimum-norm correction may soften a Gauss point of small FEM weight below zero
     # or a bond of small weight to nothing: those unknowns are made dearer, and again
     why = ""
     for _ in range(attempts):
-        alpha, xF, first, last = solve(np.concatenate([wF, wB, wT]))
+        alpha, xF, first, last = solve(np.concatenate([wF, wB]))
         if first < 1e-10:
             return Consistency(alpha0, None, first, last, False,
                                f"overlap: the bridging weights are consistent as they are "
