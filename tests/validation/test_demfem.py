@@ -506,16 +506,40 @@ def test_rotated_zone_gets_element_rows_on_the_lattice_rows(deg, packing, decima
     assert np.abs(inside[:, None] - mids[None, :]).min(axis=1).max() < 2e-5
 
 
-@pytest.mark.xfail(strict=True, reason="a square lattice at 45 degrees with elements of one "
-                   "diameter: no stable consistent correction is found (the minimum-norm "
-                   "one balances every row but has bond weights down to -0.45 and an "
-                   "indefinite coupled stiffness, -5.8e-5 of its largest eigenvalue); the "
-                   "plain weights give 7.5e-4 at the discs and 3.0e-3 at the nodes (with "
-                   "elements of 1.2 and 1.8 diameters it passes: 9.7e-8, 9.4e-8)")
-def test_patch_test_square_lattice_at_45_degrees():
+def test_patch_test_square_lattice_at_45_degrees_ties_the_rotations():
+    """A square lattice at 45 degrees to the overlap with elements of one diameter: with
+    the translations tied alone the minimum-norm correction balances every row but has
+    bond weights down to -0.45 and an indefinite coupled stiffness (-5.8e-5 of its
+    largest eigenvalue), and the plain weights read 7.5e-4 at the discs and 3.0e-3 at the
+    nodes.  The tied discs' moments must then balance disc by disc; with their rotations
+    tied to the FE field's as well, the moments reach the nodes and the correction is
+    stable (bond weights 0.22 to 0.89): uniform strain out to 1e-6 of max |u| (measured
+    1.6e-7 and 1.8e-7)."""
     setup = patch_block(45.0, packing="square")
+    notes = setup.system.notes
+    assert any("rotations follow the FE field's" in n for n in notes), notes
+    assert any(n.startswith("overlap: bridging weights made consistent") for n in notes)
     err_p, err_n, _ = run_patch(setup)
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)
+    d, R = setup.system.sim.discs, setup.system.R
+    assert np.abs(d.theta[setup.system.tied] - R @ setup.system.fem.u.ravel()).max() < 1e-15
+
+
+def test_rotation_tie_keeps_energy_and_momentum():
+    """The 45-degree block, its rotations tied, free and undamped: energy within 1% over
+    4000 steps and momentum to round-off, like the translation tie (the rotation rows of
+    ``R`` sum to zero over the nodes: the tie's impulses on the nodes have no resultant)."""
+    setup = patch_block(45.0, packing="square", damping="none")
+    system = setup.system
+    assert system.R is not None
+    d, fem = system.sim.discs, system.fem
+    rng = np.random.default_rng(5)
+    fem.v[:] = rng.normal(0.0, 1.0, fem.v.shape) * 1e-3 + [0.2, -0.1]
+    d.v[system.tied] = system.N @ fem.v
+    d.omega[system.tied] = system.R @ fem.v.ravel()
+    d.v[np.setdiff1d(np.arange(setup.n_real), system.tied)] = [0.2, -0.1]
+    d.v[setup.n_real:] = 0.0
+    _assert_energy_and_momentum_kept(system)
 
 
 def test_consistent_weights_keep_the_system_elastic_and_conservative():

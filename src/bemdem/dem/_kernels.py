@@ -185,7 +185,7 @@ def _gather(i, ptr, ids, sgn, f, mi, mj):
 
 @njit(parallel=True, cache=True)
 def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, f_add,
-              bptr, bid, bsgn, bf, bmi, bmj, cptr, cid, csgn, cf, cmi, cmj,
+              m_add, bptr, bid, bsgn, bf, bmi, bmj, cptr, cid, csgn, cf, cmi, cmj,
               walls, wall_ft, kn_w, kt_w, mu_w, alpha, dt, x_build,
               out_fres, out_work, out_drift):
     """Sum the forces on every particle and advance it one step (paper eqs. 7-12).
@@ -195,7 +195,8 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, 
     fix : [n, 3] int8, 1 where x, y or the rotation is prescribed (velocity ``vpres``
         [n, 3]: vx, vy, omega)
     f_ext, m_ext : external force [n, 2] and moment [n], multiplied by ``scale``
-    f_add : [n, 2] further forces, not scaled (constraint forces of an overlap)
+    f_add, m_add : [n, 2] further forces and [n] moments, not scaled (constraint forces of
+        an overlap)
     bptr, bid, bsgn : CSR incidence of particles in bonds (sign +1 for the bond's first
         particle, -1 for its second); ``bf`` [b, 2], ``bmi``, ``bmj`` bond forces on the
         first particle and moments; likewise ``c*`` for unbonded pairs
@@ -212,7 +213,7 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, 
     for i in prange(n):
         fx = scale * f_ext[i, 0] + f_add[i, 0]
         fy = scale * f_ext[i, 1] + f_add[i, 1]
-        mz = scale * m_ext[i]
+        mz = scale * m_ext[i] + m_add[i]
         gx, gy, gm = _gather(i, bptr, bid, bsgn, bf, bmi, bmj)
         hx, hy, hm = _gather(i, cptr, cid, csgn, cf, cmi, cmj)
         fx += gx + hx

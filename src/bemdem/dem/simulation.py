@@ -106,6 +106,7 @@ class Simulation:
         self._rebuild()
         self.fvec = np.zeros((n, 2))
         self.f_add = np.zeros((n, 2))
+        self.m_add = np.zeros(n)
         self.work = np.zeros(n)
         self._drift = np.zeros(n)
         self.dt_crit = self.critical_time_step()
@@ -207,7 +208,7 @@ class Simulation:
                               self._cf, self._cmi, self._cmj)
             K.integrate(d.x0, d.u, d.v, d.theta, d.omega, d.radius, d.mass, d.inertia, d.fix,
                         d.vpres, d.f_ext, d.m_ext, float(scale_of(self.time)), self.f_add,
-                        self._bptr,
+                        self.m_add, self._bptr,
                         self._bid, self._bsgn, self._bf, self._bmi, self._bmj, self._cptr,
                         self._cid, self._csgn, self._cf, self._cmi, self._cmj, self._wall_arr,
                         self._wall_ft, law.kn, law.kt, law.friction, alpha, self.dt,

@@ -11,6 +11,7 @@ from bemdem.demfem.overlap import (
     Bridging,
     affine_consistency,
     particle_cells,
+    rotation_operator,
     shape_functions,
     tie_operator,
 )
@@ -45,8 +46,11 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     A bond with an untied end keeps its full stiffness.  With ``consistent`` the weights
     are then made consistent (:func:`bemdem.demfem.overlap.affine_consistency`): the bonds
     between tied discs are reweighted and the FEM integrand corrected at its Gauss points
-    so that a uniform strain passes the overlap without ghost forces; when no stable
-    correction is found the weights stay as they are (the system's notes say which).
+    so that a uniform strain passes the overlap without ghost forces.  If that finds no
+    stable correction and the tie is a multiplier, the tied particles' rotations are tied
+    to the FE field's rotation too (:func:`bemdem.demfem.overlap.rotation_operator`), and
+    the weights made consistent with that tie; failing both, the weights stay as they
+    are (the system's notes say which).
     """
     x = discs.x0
     a_p = bridging.alpha(x)
@@ -107,6 +111,25 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
             tie, c, chosen = tie_k, c_k, cells
         if c_k.consistent:
             break
+    rot_tie = None
+    if c is not None and not c.consistent and constraint == "lagrange":
+        # the discs' moments must then balance disc by disc, which the bond weights may not
+        # manage (a square lattice at 45 degrees to the overlap): tie the rotations too,
+        # and the moments reach the nodes through the FE field's rotation
+        R = rotation_operator(mesh, x[tied])
+        for k, cells in enumerate(ties):
+            tie_k = tie_operator(mesh, x[tied], cells) if cells is not chosen else tie
+            c_k = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt,
+                                     a_b, tied, tie_k, mesh, d_matrix(material),
+                                     discs.thickness, probe.gauss_weight, bridging.is_fem_end,
+                                     attempts=1 if k < len(ties) - 1 else 6,
+                                     rotation_tie=R)
+            if c_k.consistent:
+                tie, c, chosen, rot_tie = tie_k, c_k, cells, R
+                notes.append("overlap: the tied particles' rotations follow the FE field's "
+                             "(with their translations alone no stable consistent weights "
+                             "were found)")
+                break
     if len(ties) > 1:
         notes.append("overlap: elements finer than two particle diameters; particles tied "
                      + ("to the FE field's mean over their cells" if chosen is not None else
@@ -122,6 +145,6 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
     fem = FemModel(mesh, material, density, discs.thickness, **fem_kw)
     sim = Simulation(discs, bonds, law, damping, skin=0.1 * float(np.mean(discs.radius)))
     system = DemFemSystem(sim, fem, tie, tied, a_p[tied], constraint, penalty, dt, safety,
-                          bond_alpha=a_b)
+                          bond_alpha=a_b, rotation_tie=rot_tie)
     system.notes += notes
     return system

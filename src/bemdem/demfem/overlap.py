@@ -282,6 +282,42 @@ def shape_functions(mesh: FemMesh, points) -> tuple[np.ndarray, np.ndarray]:
     return elem, N
 
 
+def rotation_operator(mesh: FemMesh, points) -> sp.csr_matrix:
+    """The FE field's rotation at the points, ``omega = (du_y/dx - du_x/dy) / 2``, as a
+    matrix [m, 2 nodes] on the nodal displacements (dofs ``2 I + c``): exact for every
+    linear field (its rotation is constant), so a tie of the particles' rotations to it
+    passes rigid rotations and uniform strains alike.
+
+    Raises
+    ------
+    ModelError
+        If a point lies outside the mesh.
+    """
+    p = np.atleast_2d(np.asarray(points, float))
+    elem, _ = shape_functions(mesh, p)
+    if np.any(elem < 0):
+        bad = int(np.flatnonzero(elem < 0)[0])
+        raise ModelError(f"point {p[bad].tolist()} lies outside the FEM zone")
+    conn = mesh.elements[elem]
+    xe = mesh.nodes[conn]
+    if mesh.kind == "quad4":
+        nat = natural_coordinates(mesh, elem, p)
+        s_, t_ = nat[:, 0], nat[:, 1]
+        dnat = 0.25 * np.stack([np.stack([-(1 - t_), (1 - t_), (1 + t_), -(1 + t_)], axis=1),
+                                np.stack([-(1 - s_), -(1 + s_), (1 + s_), (1 - s_)], axis=1)],
+                               axis=1)  # [m, 2 (s, t), 4]
+    else:
+        dnat = np.broadcast_to(np.array([[-1.0, 1.0, 0.0], [-1.0, 0.0, 1.0]]),
+                               (len(p), 2, 3))
+    J = np.einsum("mna,maj->mnj", dnat, xe)  # d x_j / d nat_n
+    dN = np.einsum("mjn,mna->maj", np.linalg.inv(J), dnat)  # d N_a / d x_j
+    nen = conn.shape[1]
+    rows = np.repeat(np.arange(len(p)), 2 * nen)
+    cols = np.stack([2 * conn, 2 * conn + 1], axis=2).reshape(len(p), -1).ravel()
+    vals = 0.5 * np.stack([-dN[:, :, 1], dN[:, :, 0]], axis=2).reshape(len(p), -1).ravel()
+    return sp.csr_matrix((vals, (rows, cols)), shape=(len(p), 2 * mesh.nodes.shape[0]))
+
+
 def _point_tie(mesh: FemMesh, points) -> tuple[sp.csr_matrix, np.ndarray]:
     """``N`` [m, nodes] at the points and which points lie outside the mesh."""
     elem, N = shape_functions(mesh, points)
@@ -442,7 +478,8 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
                        bond_alpha: np.ndarray, tied: np.ndarray, tie: sp.csr_matrix,
                        mesh: FemMesh, D: np.ndarray, thickness: float,
                        gauss_weight: np.ndarray, is_fem_end, *, max_iter: int = 30,
-                       attempts: int = 6) -> Consistency:
+                       attempts: int = 6, rotation_tie: sp.csr_matrix | None = None
+                       ) -> Consistency:
     """Make the weighted DEM and the weighted FEM balance node by node under every affine
     displacement (the ghost forces of the bridging domain removed).
 
@@ -490,6 +527,9 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
         the union's outer boundary
     max_iter, attempts : minimum-norm steps per attempt, and attempts (each makes the
         unknowns that would soften a Gauss point or weaken a bond dearer)
+    rotation_tie [k, 2 nodes] : the tied discs' rotations tied to the FE field's too
+        (:func:`rotation_operator`); their moments then reach the nodes through it instead
+        of having to balance disc by disc
     """
     from bemdem.fem.explicit import _b_matrices
     from bemdem.fem.mesh import boundary_edges
@@ -557,7 +597,7 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     in_zone[conn[zone].ravel()] = True
     in_zone[tie.indices] = True
     cons = in_zone & ~near
-    mcons = tied[~near[conn[elem_p]].any(axis=1)]
+    mcons = tied[~near[conn[elem_p]].any(axis=1)] if rotation_tie is None else tied[:0]
     adjustable = np.flatnonzero(is_tied[bonds_i] & is_tied[bonds_j])
     if not cons.any() or len(adjustable) == 0:
         return unchanged("overlap: no node or bond to balance")
@@ -568,6 +608,11 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     S_rows = np.concatenate([2 * Nc.col, 2 * Nc.col + 1, 2 * nn + np.arange(len(mcons))])
     S_cols = np.concatenate([3 * tied[Nc.row], 3 * tied[Nc.row] + 1, 3 * mcons + 2])
     S_vals = np.concatenate([Nc.data, Nc.data, np.full(len(mcons), 1.0 / r_mean)])
+    if rotation_tie is not None:  # a moment M_p on the nodes: R_p^T M_p
+        Rc = sp.csr_matrix(rotation_tie).tocoo()
+        S_rows = np.concatenate([S_rows, Rc.col])
+        S_cols = np.concatenate([S_cols, 3 * tied[Rc.row] + 2])
+        S_vals = np.concatenate([S_vals, Rc.data])
     keep = np.concatenate([keep_n, np.ones(len(mcons), bool)])
     S = sp.csr_matrix((S_vals, (S_rows, S_cols)), shape=(2 * nn + len(mcons), 3 * n))[keep]
 
@@ -652,7 +697,8 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
         soft_g = d_min < 0.0
         weak_b = alpha[adjustable] < 0.2 * alpha0[adjustable]
         stable, stiffness = _stable(Bn, Bt, kn * alpha, kt * alpha, tied, tie, B, V, D,
-                                    gauss_weight, extra, dofs, n, nn)
+                                    gauss_weight, extra, dofs, n, nn,
+                                    rotation_tie=rotation_tie)
         if stable and not weak_b.any():
             return Consistency(alpha, extra, first, last, True,
                                f"overlap: bridging weights made consistent (ghost forces of a "
@@ -670,11 +716,12 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
 
 
 def _stable(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, dofs, n, nn,
-            tol: float = 1e-9) -> tuple[bool, str]:
+            tol: float = 1e-9, rotation_tie=None) -> tuple[bool, str]:
     """Whether the coupled stiffness with the tied discs' translations eliminated (``u_p =
-    N u``; free of supports, so its rigid modes are zeros) is positive semi-definite: no
-    eigenvalue below ``-tol`` of its largest diagonal entry (a correction must not make it
-    indefinite).  Also says why, for the note.
+    N u``, and their rotations ``theta_p = R u`` with a ``rotation_tie``; free of supports,
+    so its rigid modes are zeros) is positive semi-definite: no eigenvalue below ``-tol``
+    of its largest diagonal entry (a correction must not make it indefinite).  Also says
+    why, for the note.
 
     Cheap first: with every bond's stiffnesses and every Gauss point's ``w D + extra_d``
     positive semi-definite, the stiffness is a sum of positive semi-definite parts (the
@@ -700,6 +747,12 @@ def _stable(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, dofs, n, nn
     vals = [Nc.data, Nc.data]
     own = np.ones((n, 3), bool)
     own[tied, :2] = False
+    if rotation_tie is not None:
+        own[tied, 2] = False
+        Rc = sp.csr_matrix(rotation_tie).tocoo()
+        rows.append(3 * tied[Rc.row] + 2)
+        cols.append(Rc.col)
+        vals.append(Rc.data)
     own = np.flatnonzero(own.ravel())
     rows.append(own)
     cols.append(2 * nn + own)

@@ -11,7 +11,11 @@ by central differences.  Particles whose centre lies in the FEM zone are tied to
 - Lagrange multipliers at the velocity level: after the trial update the impulses
   ``mu = A^-1 (v_p - N v_F)``, ``A = M_p^-1 + N M_F^-1 N^T`` (one sparse factorisation
   per pattern of fixed degrees of freedom), bring the velocities back onto the tie
-  (the central-difference form of Xiao & Belytschko 2004, eq. 30).
+  (the central-difference form of Xiao & Belytschko 2004, eq. 30).  With a rotation tie
+  the tied particles' rotations follow the FE field's too, ``theta_p = R_p u`` (``R`` of
+  :func:`bemdem.demfem.overlap.rotation_operator`), in the same projection: the impulses
+  of a particle's translations and rotation are then solved together, ``A = M_p^-1 + C
+  M_F^-1 C^T`` with ``C = [N_x; N_y; R]``.
 
 Masses and stiffnesses are weighted by ``alpha`` (DEM) and ``1 - alpha`` (FEM), see
 :mod:`bemdem.demfem.overlap`; that is done when the two models are built.
@@ -87,6 +91,7 @@ class DemFemSystem:
         would cut the stable time step by more than 30 %)
     dt : time step (default ``safety`` times the critical step of the coupled system)
     bond_alpha : [b] the weights the bonds were scaled by (default 1)
+    rotation_tie : [k, 2 nodes] ``R``, to tie the particles' rotations too (Lagrange only)
 
     Attributes
     ----------
@@ -98,7 +103,8 @@ class DemFemSystem:
     def __init__(self, sim: Simulation, fem: FemModel, tie: sp.csr_matrix, tied: np.ndarray,
                  alpha_tied: np.ndarray, constraint: str = "penalty", penalty: float = 1.0,
                  dt: float | None = None, safety: float = 0.8,
-                 bond_alpha: np.ndarray | None = None):
+                 bond_alpha: np.ndarray | None = None,
+                 rotation_tie: sp.csr_matrix | None = None):
         if constraint not in ("penalty", "lagrange"):
             raise ModelError(f"overlap.constraint must be penalty or lagrange "
                              f"(got {constraint!r})")
@@ -107,6 +113,9 @@ class DemFemSystem:
                              "zone; make them overlap by a few particle diameters")
         if not penalty > 0:
             raise ModelError(f"overlap.penalty must be positive (got {penalty})")
+        if rotation_tie is not None and constraint != "lagrange":
+            raise ModelError("a rotation tie needs overlap.constraint: lagrange")
+        self.R = None if rotation_tie is None else sp.csr_matrix(rotation_tie)
         self.sim, self.fem, self.constraint = sim, fem, constraint
         self.bond_alpha = np.ones(sim.bonds.n) if bond_alpha is None else bond_alpha
         self.tied = np.ascontiguousarray(tied, dtype=np.int64)
@@ -118,6 +127,7 @@ class DemFemSystem:
         self.base_p = np.zeros_like(sim.discs.u)
         self.base_n = np.zeros_like(fem.u)
         self._fc_p = np.zeros((len(self.tied), 2))
+        self._fc_m = np.zeros(len(self.tied))
         self._fc_n = np.zeros_like(fem.u)
         dt0 = min(sim.dt_crit, fem.dt_crit)
         self.k_pen = np.zeros(len(self.tied))
@@ -197,6 +207,10 @@ class DemFemSystem:
                                 1.0 / d.mass[self.tied, None])
         self._inv_mn = np.where(f.fix, 0.0, 1.0 / f.mass[:, None])
         self._lu = []
+        if self.R is not None:
+            self._factor_rotation()
+            self._lu_key = key
+            return
         for c in range(2):
             woodbury = _Woodbury.build(self.N, self._inv_mp[:, c], self._inv_mn[:, c])
             if woodbury is not None:
@@ -215,6 +229,48 @@ class DemFemSystem:
             else:
                 self._lu.append((splu(A), dead))
         self._lu_key = key
+
+    def _factor_rotation(self):
+        """The joint multiplier matrix of translations and rotations (see the module)."""
+        d, k, nn = self.sim.discs, len(self.tied), self.fem.u.shape[0]
+        Nc = self.N.tocoo()
+        C = sp.vstack([sp.csr_matrix((Nc.data, (Nc.row, 2 * Nc.col)), shape=(k, 2 * nn)),
+                       sp.csr_matrix((Nc.data, (Nc.row, 2 * Nc.col + 1)), shape=(k, 2 * nn)),
+                       self.R]).tocsr()
+        inv_th = np.where(d.fix[self.tied, 2] != 0, 0.0, 1.0 / d.inertia[self.tied])
+        self._inv_p3 = np.concatenate([self._inv_mp[:, 0], self._inv_mp[:, 1], inv_th])
+        self._inv_n2 = self._inv_mn.ravel()
+        A = (sp.diags(self._inv_p3) + C @ sp.diags(self._inv_n2) @ C.T).tocsc()
+        dead = np.asarray(A.diagonal() <= 0).ravel()
+        if np.any(dead):
+            A = A + sp.diags(dead.astype(float)).tocsc()
+        self._C, self._CT = C, C.T.tocsr()
+        self._dead3 = dead if np.any(dead) else None
+        self._lu3 = np.linalg.inv(A.toarray()) if A.shape[0] <= 3 * _DENSE else splu(A)
+
+    def _project_rotation(self) -> None:
+        """The velocity projection of translations and rotations together."""
+        d, f, k, dt = self.sim.discs, self.fem, len(self.tied), self.dt
+        t = self.tied
+        gap = np.concatenate([d.v[t, 0], d.v[t, 1], d.omega[t]]) - self._C @ f.v.ravel()
+        if self._dead3 is not None:
+            gap[self._dead3] = 0.0
+        mu = self._lu3 @ gap if isinstance(self._lu3, np.ndarray) else self._lu3.solve(gap)
+        dv = self._inv_p3 * mu
+        d.v[t, 0] -= dv[:k]
+        d.v[t, 1] -= dv[k:2 * k]
+        d.omega[t] -= dv[2 * k:]
+        d.u[t, 0] -= dv[:k] * dt
+        d.u[t, 1] -= dv[k:2 * k] * dt
+        d.theta[t] -= dv[2 * k:] * dt
+        fn = self._CT @ mu
+        dvn = (self._inv_n2 * fn).reshape(-1, 2)
+        f.v += dvn
+        f.u += dvn * dt
+        self._fc_p[:, 0] -= mu[:k] / dt
+        self._fc_p[:, 1] -= mu[k:2 * k] / dt
+        self._fc_m -= mu[2 * k:] / dt
+        self._fc_n += fn.reshape(-1, 2) / dt
 
     # ------------------------------------------------------------------ stepping
     @property
@@ -258,6 +314,8 @@ class DemFemSystem:
                 # force of the coupled system, so local damping vanishes at equilibrium
                 K.predictor(self.base_p, self.tied, self._fc_p, sim.f_add, self.base_n,
                             self._fc_n, fem.f_add)
+                if self.R is not None:
+                    sim.m_add[self.tied] = self._fc_m
             else:
                 K.penalty_forces(d.u, self.tied, self._ptr, self._idx, self._val, fem.u,
                                  self.k_pen, self.base_p, self.base_n, sim.f_add, fem.f_add)
@@ -270,7 +328,9 @@ class DemFemSystem:
             FK.step(fem.u, fem.v, fem.mass, fem.fix, fem.vpres, fem.f_ext, s, fem.f_int,
                     fem.f_add, fem.alpha, fem.dt)
             fem.time += fem.dt
-            if lagrange:
+            if lagrange and self.R is not None:
+                self._project_rotation()
+            elif lagrange:
                 K.tie_gaps(d.v, self.tied, self._ptr, self._idx, self._val, fem.v, gap)
                 for c in range(2):
                     lu, dead = self._lu[c]
