@@ -54,7 +54,8 @@ class _Woodbury:
     each step is then two sparse mat-vecs and one small dense one, where a sparse
     factorisation of ``A`` (its rows couple every particle of an element) costs a pair of
     triangular solves with some 75 000 entries on the tunnel example (0.18 ms a step of
-    0.66).  Needs every tied particle free (``D_p > 0``)."""
+    0.66).  Needs every tied particle free (``D_p > 0``).  The rotation tie's joint matrix
+    (``N`` replaced by ``C = [N_x; N_y; R]`` on the node dofs) is solved the same way."""
 
     def __init__(self, inv_mp, Nf, Cinv):
         self.inv_mp, self.Nf, self.NfT, self.Cinv = inv_mp, Nf, Nf.T.tocsr(), Cinv
@@ -240,11 +241,15 @@ class DemFemSystem:
         inv_th = np.where(d.fix[self.tied, 2] != 0, 0.0, 1.0 / d.inertia[self.tied])
         self._inv_p3 = np.concatenate([self._inv_mp[:, 0], self._inv_mp[:, 1], inv_th])
         self._inv_n2 = self._inv_mn.ravel()
+        self._C, self._CT = C, C.T.tocsr()
+        self._dead3 = None
+        self._lu3 = _Woodbury.build(C, self._inv_p3, self._inv_n2)
+        if self._lu3 is not None:
+            return
         A = (sp.diags(self._inv_p3) + C @ sp.diags(self._inv_n2) @ C.T).tocsc()
         dead = np.asarray(A.diagonal() <= 0).ravel()
         if np.any(dead):
             A = A + sp.diags(dead.astype(float)).tocsc()
-        self._C, self._CT = C, C.T.tocsr()
         self._dead3 = dead if np.any(dead) else None
         self._lu3 = np.linalg.inv(A.toarray()) if A.shape[0] <= 3 * _DENSE else splu(A)
 
