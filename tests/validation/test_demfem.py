@@ -463,6 +463,7 @@ def test_patch_test_other_orientations(deg, packing):
 
 @pytest.mark.parametrize("deg, packing, size", [
     (30.0, "square", 0.03), (40.0, "square", 0.03), (45.0, "square", 0.045),
+    (0.0, "square", 0.03), (90.0, "square", 0.045), (0.0, "square", 0.02),
     (10.0, "hexagonal", 0.03), (0.0, "hexagonal", 0.03), (30.0, "hexagonal", 0.045)])
 def test_patch_test_other_element_sizes_with_the_rotations_of_a_wide_band_held(deg, packing,
                                                                                size):
@@ -470,13 +471,18 @@ def test_patch_test_other_element_sizes_with_the_rotations_of_a_wide_band_held(d
     wide (twice the usual: it holds tied discs' rotations at zero too).  The corrected
     weights balance every disc at the continuum's rotation (none, the strain being
     symmetric), so holding rotations disturbs nothing: uniform strain out to 1e-6 of max
-    |u| and the tied discs unturned to 1e-3 of the strain (measured 7.6e-8 to 2.2e-7, and
+    |u| and the tied discs unturned to 1e-3 of the strain (measured 4.8e-8 to 2.2e-7, and
     5e-7 to 2.2e-6 of the strain: the relaxation's tolerance).  With the rotations as
     unknowns of the correction, as before, the exact state had tied discs turned by up to
-    0.24 gamma and this read 1e-5 to 3e-4 off.  The square lattice at 45 degrees passes
-    with elements of 1.8 diameters, not with 1 (below)."""
+    0.24 gamma and this read 1e-5 to 3e-4 off.  A square lattice along its axes gets its
+    element columns on the lattice's columns too (elements of 0.8, 1.2 and 1.8 diameters
+    read 6e-6 to 3e-4 off with uniform columns, which the weights cannot correct)."""
     setup = patch_block(deg, packing=packing, size=size)
-    assert any(n.startswith("overlap: bridging weights made consistent")
+    if packing == "square" and deg in (0.0, 90.0):
+        assert any("element columns on the lattice's columns" in n
+                   for n in setup.system.notes), setup.system.notes
+    assert any(n.startswith(("overlap: bridging weights made consistent",
+                             "overlap: the bridging weights are consistent as they are"))
                for n in setup.system.notes), setup.system.notes
     err_p, err_n, _ = run_patch(setup, band=0.1)
     assert err_p < 1e-6 and err_n < 1e-6, (err_p, err_n)

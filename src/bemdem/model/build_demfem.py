@@ -253,11 +253,17 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     if len(counts) > 1:
         return None
     nx = counts.pop() if counts else max(1, int(np.ceil(width / float(f.size) - 1e-9)))
+    cols = np.linspace(0.0, 1.0, nx + 1)
+    columns = None if counts else _lattice_columns(pk.positions, a, e1, e2, rows, width,
+                                                   float(f.size), r)
+    if columns is not None:
+        cols = columns / width
+        nx = len(cols) - 1
     # bilinear over the zone's own corners (the end moved), so that the nodes of its
     # edges lie on them whatever the rounding of the corners' coordinates
     c00, c10 = a + y_new * e2, poly[(k + 1) % 4] + y_new * e2
     c11, c01 = poly[(k + 2) % 4], poly[(k + 3) % 4]
-    xi, eta = np.meshgrid(np.linspace(0.0, 1.0, nx + 1), (ys - y_new) / (ys[-1] - y_new))
+    xi, eta = np.meshgrid(cols, (ys - y_new) / (ys[-1] - y_new))
     xi, eta = xi.ravel()[:, None], eta.ravel()[:, None]
     nodes = ((1 - xi) * (1 - eta) * c00 + xi * (1 - eta) * c10 + xi * eta * c11
              + (1 - xi) * eta * c01)
@@ -274,10 +280,49 @@ def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Re
     new_poly[on_end] += y_new * e2
     spec_fem = f.boundary.model_copy(update={"polygon": [tuple(p) for p in new_poly]})
     note = (f"{label}.fem: element rows laid on the rows of discs across the overlap "
-            f"(1 disc row per element row of {sp:.4g} m)"
+            f"(1 disc row per element row of {sp:.4g} m"
+            + (f"; element columns on the lattice's columns, {columns[2] - columns[1]:.4g} m"
+               if columns is not None and len(columns) > 3 else "") + ")"
             + (f"; the FEM zone's end moved by {y_new:.4g} m, between two rows of discs"
                if abs(y_new) > tol else ""))
     return spec_fem, mesh, note
+
+
+def _lattice_columns(positions, a, e1, e2, rows, width: float, size: float, r: float):
+    """Element column edges [m + 1] (0 to ``width`` along ``e1``) on a lattice whose rows
+    along the overlap are in register (their discs one above the other: a square lattice
+    along its axes), or None (rows offset by half a pitch, or too few discs).
+
+    Each column holds ``round(size / pitch)`` columns of discs, its edges halfway between
+    two; the two end columns take the rest (half to one and a half columns wide).  Elements
+    finer than three quarters of the pitch are left as asked.
+    Where the element columns do not match the lattice's, no correction of the weights can
+    be found (its bonds along the rows reach none of the fields a symmetric FE correction
+    misses: measured 6e-6 to 3e-4 off for elements of 1.2 to 1.8 diameters)."""
+    rel = positions - a
+    t = rel @ e2
+    s = rel @ e1
+    near = np.abs(t[:, None] - rows[None, :2]) < 1e-3 * r
+    if near.sum() < 6 or not near[:, 0].any() or not near[:, 1].any():
+        return None
+    s0, s1 = np.sort(s[near[:, 0]]), np.sort(s[near[:, 1]])
+    if len(s0) < 3:
+        return None
+    pitch = float(np.median(np.diff(s0)))
+    if not pitch > 0.95 * r:
+        return None
+    phase = (s1 - s0[0]) / pitch
+    if np.abs(phase - np.round(phase)).max() > 1e-3:
+        return None  # the next row is offset: the lattice has no columns across the rows
+    if size < 0.75 * pitch:
+        return None  # finer elements than the discs: left as asked (the cell tie's case)
+    w = pitch * max(1, int(round(size / pitch)))
+    k0 = np.ceil((0.5 * w - (s0[0] + 0.5 * pitch)) / w)
+    k1 = np.floor((width - 0.5 * w - (s0[0] + 0.5 * pitch)) / w)
+    if k1 < k0:
+        return None
+    inner = s0[0] + 0.5 * pitch + w * np.arange(k0, k1 + 1)
+    return np.concatenate([[0.0], inner, [width]])
 
 
 def _matched(pk: Packing, bonds: Bonds, sigma0, dem_region: Region2D,
