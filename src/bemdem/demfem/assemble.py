@@ -102,11 +102,14 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
             break
         probe = FemModel(mesh, material, density, discs.thickness, weight=bridging.fem_weight)
         # a first of two ties is a trial: one attempt (a failing one on a fine hexagonal
-        # column took 55 s with all six)
+        # column took 55 s with all six); so is the translation tie when the rotation tie
+        # can follow (the tunnel's six failing attempts took 5.5 s; over 64 patch blocks
+        # none that failed its first attempt passed a later one)
+        last = k == len(ties) - 1 and constraint != "lagrange"
         c_k = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt, a_b,
                                  tied, tie_k, mesh, d_matrix(material), discs.thickness,
                                  probe.gauss_weight, bridging.is_fem_end,
-                                 attempts=1 if k < len(ties) - 1 else 6)
+                                 attempts=6 if last else 1)
         if tie is None or c_k.consistent:
             tie, c, chosen = tie_k, c_k, cells
         if c_k.consistent:
