@@ -79,7 +79,7 @@ def main() -> None:
     ap.add_argument("--angles", type=float, nargs="+",
                     default=[0, 10, 17, 30, 40, 45, 60, 90])
     args = ap.parse_args()
-    print(f"{'lattice':10s} {'deg':>5s} {'size/d':>6s} {'discs':>9s} {'nodes':>9s} "
+    print(f"{'lattice':10s} {'deg':>5s} {'size/d':>6s} {'disc err':>9s} {'node err':>9s} "
           f"{'build s':>7s}  tie")
     passed = total = 0
     for packing in ("square", "hexagonal"):
