@@ -20,10 +20,8 @@ import argparse
 import time
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
-from bemdem.dem.driver import ramp_and_hold, run_to_equilibrium
-from bemdem.dem.packing import Region2D
+from bemdem.demfem.patch import uniform_strain_patch
 from bemdem.model import validate_model
 from bemdem.model.build_demfem import build_demfem
 
@@ -53,25 +51,6 @@ def block(deg: float, size: float, packing: str):
     return build_demfem(model, "sub")
 
 
-def patch(setup, band: float) -> tuple[float, float]:
-    system = setup.system
-    d, X, n = system.sim.discs, setup.mesh.nodes, setup.n_real
-    pts = np.vstack([setup.dem_region.outer, setup.fem_region.outer])
-    hull = Region2D(pts[ConvexHull(pts).vertices])
-    on_n = ~hull.contains(X, margin=band)
-    on_p = ~hull.contains(d.x0, margin=band)
-    on_p[n:] = False
-    d.fix[on_p, 2] = 1
-    on_p[system.tied] = False
-    prescribed = {"dem": (np.repeat(on_p[:, None], 2, 1), d.x0 @ STRAIN.T),
-                  "fem": (np.repeat(on_n[:, None], 2, 1), X @ STRAIN.T)}
-    ramp_and_hold(system, 200 * system.dt, 200 * system.dt, prescribed=prescribed)
-    run_to_equilibrium(system, 1e-10, max_steps=100_000)
-    scale = np.abs(X @ STRAIN.T).max()
-    return (float(np.abs(d.u[:n] - d.x0[:n] @ STRAIN.T).max() / scale),
-            float(np.abs(system.fem.u - X @ STRAIN.T).max() / scale))
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--band", type=float, default=0.1)
@@ -91,7 +70,7 @@ def main() -> None:
                 notes = " ".join(setup.system.notes)
                 how = ("rot" if setup.system.R is not None else
                        "plain" if "no consistent" in notes else "")
-                ep, en = patch(setup, args.band)
+                ep, en, _ = uniform_strain_patch(setup, STRAIN, args.band)
                 total += 1
                 passed += ep < 1e-6 and en < 1e-6
                 print(f"{packing:10s} {deg:5.0f} {size / 0.025:6.2f} {ep:9.2e} {en:9.2e} "

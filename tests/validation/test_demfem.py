@@ -31,10 +31,10 @@ import numba
 import numpy as np
 import pytest
 from scipy.integrate import quad
-from scipy.spatial import ConvexHull
 
 from bemdem.dem.driver import ramp_and_hold, run_to_equilibrium
 from bemdem.dem.packing import Region2D
+from bemdem.demfem.patch import uniform_strain_patch
 from bemdem.demfem_run import run_demfem
 from bemdem.model import validate_model
 from bemdem.model.build_dem import build_dem
@@ -391,31 +391,8 @@ def patch_block(deg, decimals=None, **kw):
 
 
 def run_patch(setup, strain=STRAIN, band=0.05):
-    """Impose ``u = strain x`` on everything within ``band`` of the block's outer boundary
-    (FE nodes; untied discs, translations and rotations, theta = 0; tied discs there keep
-    theta = 0 and follow their nodes), ramped over 200 steps so that the bonds' incremental
-    shear springs see it, then relax to an unbalanced ratio of 1e-10.  Returns the largest
-    displacement errors of the discs and of the FE nodes, relative to max |u|."""
-    system = setup.system
-    d = system.sim.discs
-    X = setup.mesh.nodes
-    n = setup.n_real
-    pts = np.vstack([setup.dem_region.outer, setup.fem_region.outer])
-    hull = Region2D(pts[ConvexHull(pts).vertices])  # the block's outer boundary
-    on_n = ~hull.contains(X, margin=band)
-    on_p = ~hull.contains(d.x0, margin=band)
-    on_p[n:] = False
-    d.fix[on_p, 2] = 1
-    on_p[system.tied] = False
-    prescribed = {"dem": (np.repeat(on_p[:, None], 2, 1), d.x0 @ strain.T),
-                  "fem": (np.repeat(on_n[:, None], 2, 1), X @ strain.T)}
-    ramp = 200 * system.dt
-    ramp_and_hold(system, ramp, ramp, prescribed=prescribed)
-    run_to_equilibrium(system, 1e-10, max_steps=100_000)
-    exact_p, exact_n = d.x0[:n] @ strain.T, X @ strain.T
-    scale = np.abs(exact_n).max()
-    return (float(np.abs(d.u[:n] - exact_p).max() / scale),
-            float(np.abs(system.fem.u - exact_n).max() / scale), scale)
+    """:func:`bemdem.demfem.patch.uniform_strain_patch` with this file's strain."""
+    return uniform_strain_patch(setup, strain, band)
 
 
 def test_patch_test_aligned_overlap_lagrange_is_exact():
