@@ -172,7 +172,7 @@ def seq_dirichlet(seq, key: str) -> str:
 _STATE = (("discs", ("x0", "u", "v", "theta", "omega", "fix", "vpres", "f_ext", "m_ext")),
           ("bonds", ("d0", "ft", "state", "t_break", "x_break", "c0")),
           ("fem", ("u", "v", "f0", "sigma0", "fix", "vpres", "f_ext")),
-          ("system", ("base_p", "base_n", "_fc_p", "_fc_n")))
+          ("system", ("base_p", "base_n", "_fc_p", "_fc_n", "_fc_m")))
 
 
 def _parts(p) -> dict:
