@@ -257,7 +257,10 @@ def load_state(folder: Path, model, partners: dict) -> dict:
         s, parts = p.system, _parts(p)
         for part, attrs in _STATE:
             for attr in attrs:
-                setattr(parts[part], attr, np.ascontiguousarray(z[f"{name}.{part}.{attr}"]))
+                key = f"{name}.{part}.{attr}"
+                if attr == "_fc_m" and key not in z.files:
+                    continue  # saved before the rotation tie: none were accumulated
+                setattr(parts[part], attr, np.ascontiguousarray(z[key]))
         t_sim, steps, t_fem, solves = z[f"{name}.clock"]
         s.sim.time, s.sim.steps, s.fem.time = float(t_sim), int(steps), float(t_fem)
         p.solves = int(solves)

@@ -508,6 +508,45 @@ def test_patch_test_square_lattice_at_45_degrees_ties_the_rotations():
     assert np.abs(d.theta[setup.system.tied] - R @ setup.system.fem.u.ravel()).max() < 1e-15
 
 
+def test_rotation_tie_leaves_prescribed_rotations_alone():
+    """A tied disc whose rotation is prescribed keeps it (its rotation is not tied; a row
+    for it would constrain the FE field, and rows of several such discs in one element are
+    dependent): fixed after the first step, it does not turn; with every tied disc's
+    rotation fixed the block stays bounded and the translations stay tied."""
+    setup = patch_block(45.0, packing="square", damping="none")
+    system = setup.system
+    assert system.R is not None
+    d, fem, t = system.sim.discs, system.fem, system.tied
+    fem.v[:] = 1e-3 * np.random.default_rng(1).normal(size=fem.v.shape)
+    system.step(1)
+    p = t[len(t) // 2]
+    d.fix[p, 2] = 1
+    d.vpres[p, 2] = 0.0
+    theta = d.theta[p]
+    system.step(20)
+    assert d.theta[p] == theta and d.omega[p] == 0.0
+    d.fix[t, 2] = 1
+    d.vpres[t, 2] = 0.0
+    v0 = np.abs(fem.v).max()
+    system.step(200)
+    assert np.abs(fem.v).max() < 10 * v0
+    assert np.abs(d.v[t] - system.N @ fem.v).max() < 1e-10 * v0
+
+
+def test_rotation_tie_balances_the_tied_moments_at_equilibrium():
+    """With the rotations tied, a tied disc's moment belongs to the nodes (``R^T m``, which
+    the unbalanced ratio now counts): in the relaxed patch block it is balanced there
+    (measured 2e-11 of the mean bond force, against 1.9e-10 for the nodes' whole
+    residual)."""
+    setup = patch_block(45.0, packing="square")
+    run_patch(setup)
+    system = setup.system
+    m = (system.R.T @ system.sim.mvec[system.tied]).reshape(-1, 2)
+    m[system.fem.fix] = 0.0
+    bf = np.linalg.norm(system.sim._bf, axis=1)
+    assert np.abs(m).max() < 1e-8 * bf[bf > 0].mean()
+
+
 def test_rotation_tie_keeps_energy_and_momentum():
     """The 45-degree block, its rotations tied, free and undamped: energy within 1% over
     4000 steps and momentum to round-off, like the translation tie (the rotation rows of

@@ -187,7 +187,7 @@ def _gather(i, ptr, ids, sgn, f, mi, mj):
 def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, f_add,
               m_add, bptr, bid, bsgn, bf, bmi, bmj, cptr, cid, csgn, cf, cmi, cmj,
               walls, wall_ft, kn_w, kt_w, mu_w, alpha, dt, x_build,
-              out_fres, out_work, out_drift):
+              out_fres, out_mres, out_work, out_drift):
     """Sum the forces on every particle and advance it one step (paper eqs. 7-12).
 
     Parameters
@@ -205,6 +205,7 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, 
     alpha : Cundall local damping coefficient
     x_build : [n, 2] displacement at the last neighbour-list build
     out_fres : [n, 2] the unbalanced force (zero on prescribed degrees of freedom)
+    out_mres : [n] the unbalanced moment (likewise)
     out_work : [n] accumulated work of the external forces
     out_drift : [n] distance moved since the last neighbour-list build
     """
@@ -238,6 +239,7 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, 
                 wall_ft[i, w] = 0.0
         out_fres[i, 0] = fx if fix[i, 0] == 0 else 0.0
         out_fres[i, 1] = fy if fix[i, 1] == 0 else 0.0
+        out_mres[i] = mz if fix[i, 2] == 0 else 0.0
         if alpha > 0.0:
             fx -= alpha * abs(fx) * np.sign(v[i, 0])
             fy -= alpha * abs(fy) * np.sign(v[i, 1])

@@ -105,6 +105,7 @@ class Simulation:
         self._hold_at = -1
         self._rebuild()
         self.fvec = np.zeros((n, 2))
+        self.mvec = np.zeros(n)
         self.f_add = np.zeros((n, 2))
         self.m_add = np.zeros(n)
         self.work = np.zeros(n)
@@ -212,7 +213,7 @@ class Simulation:
                         self._bid, self._bsgn, self._bf, self._bmi, self._bmj, self._cptr,
                         self._cid, self._csgn, self._cf, self._cmi, self._cmj, self._wall_arr,
                         self._wall_ft, law.kn, law.kt, law.friction, alpha, self.dt,
-                        self._x_build, self.fvec, self.work, self._drift)
+                        self._x_build, self.fvec, self.mvec, self.work, self._drift)
             self.time += self.dt
             self.steps += 1
             if self.steps == self._hold_at:

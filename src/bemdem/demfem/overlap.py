@@ -650,6 +650,7 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
         alpha = alpha0.copy()
         xF = np.zeros(nF)
         first = last = np.inf
+        best = (alpha.copy(), xF.copy(), np.inf)
         cn = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
         for lo, hi in blocks:
             if hi > lo:
@@ -661,6 +662,8 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
             before, last = last, float(np.abs(r).max()) / fscale
             if first == np.inf:
                 first = last
+            if last < best[2]:
+                best = (alpha.copy(), xF.copy(), last)
             if last < 1e-12 or last > 0.5 * before:
                 break  # exact, or no longer improving: the rows are not all reachable
             # each kind of unknown in units of its typical effect (columns of one kind
@@ -674,7 +677,7 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
             dx = scale * (An.T @ y)
             xF += dx[:nF]
             alpha[adjustable] += dx[nF:nF + nB]
-        return alpha, xF, first, last
+        return best[0], best[1], first, best[2]
 
     # the minimum-norm correction may soften a Gauss point of small FEM weight below zero
     # or a bond of small weight to nothing: those unknowns are made dearer, and again

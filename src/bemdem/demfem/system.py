@@ -201,7 +201,7 @@ class DemFemSystem:
 
     def _factor(self):
         d, f = self.sim.discs, self.fem
-        key = (d.fix[self.tied, :2].tobytes(), f.fix.tobytes())
+        key = (d.fix[self.tied].tobytes(), f.fix.tobytes())
         if key == self._lu_key:
             return
         self._inv_mp = np.where(d.fix[self.tied, :2] != 0, 0.0,
@@ -234,11 +234,16 @@ class DemFemSystem:
     def _factor_rotation(self):
         """The joint multiplier matrix of translations and rotations (see the module)."""
         d, k, nn = self.sim.discs, len(self.tied), self.fem.u.shape[0]
+        # a tied particle whose rotation is prescribed keeps it: its row would constrain the
+        # FE field instead (and rows of several such particles in one element are
+        # dependent, the joint matrix singular)
+        free = np.flatnonzero(d.fix[self.tied, 2] == 0)
+        self._rot_rows = free
         Nc = self.N.tocoo()
         C = sp.vstack([sp.csr_matrix((Nc.data, (Nc.row, 2 * Nc.col)), shape=(k, 2 * nn)),
                        sp.csr_matrix((Nc.data, (Nc.row, 2 * Nc.col + 1)), shape=(k, 2 * nn)),
-                       self.R]).tocsr()
-        inv_th = np.where(d.fix[self.tied, 2] != 0, 0.0, 1.0 / d.inertia[self.tied])
+                       self.R[free]]).tocsr()
+        inv_th = 1.0 / d.inertia[self.tied[free]]
         self._inv_p3 = np.concatenate([self._inv_mp[:, 0], self._inv_mp[:, 1], inv_th])
         self._inv_n2 = self._inv_mn.ravel()
         self._C, self._CT = C, C.T.tocsr()
@@ -257,24 +262,25 @@ class DemFemSystem:
         """The velocity projection of translations and rotations together."""
         d, f, k, dt = self.sim.discs, self.fem, len(self.tied), self.dt
         t = self.tied
-        gap = np.concatenate([d.v[t, 0], d.v[t, 1], d.omega[t]]) - self._C @ f.v.ravel()
+        tr = t[self._rot_rows]
+        gap = np.concatenate([d.v[t, 0], d.v[t, 1], d.omega[tr]]) - self._C @ f.v.ravel()
         if self._dead3 is not None:
             gap[self._dead3] = 0.0
         mu = self._lu3 @ gap if isinstance(self._lu3, np.ndarray) else self._lu3.solve(gap)
         dv = self._inv_p3 * mu
         d.v[t, 0] -= dv[:k]
         d.v[t, 1] -= dv[k:2 * k]
-        d.omega[t] -= dv[2 * k:]
+        d.omega[tr] -= dv[2 * k:]
         d.u[t, 0] -= dv[:k] * dt
         d.u[t, 1] -= dv[k:2 * k] * dt
-        d.theta[t] -= dv[2 * k:] * dt
+        d.theta[tr] -= dv[2 * k:] * dt
         fn = self._CT @ mu
         dvn = (self._inv_n2 * fn).reshape(-1, 2)
         f.v += dvn
         f.u += dvn * dt
         self._fc_p[:, 0] -= mu[:k] / dt
         self._fc_p[:, 1] -= mu[k:2 * k] / dt
-        self._fc_m -= mu[2 * k:] / dt
+        self._fc_m[self._rot_rows] -= mu[2 * k:] / dt
         self._fc_n += fn.reshape(-1, 2) / dt
 
     # ------------------------------------------------------------------ stepping
@@ -403,7 +409,8 @@ class DemFemSystem:
     def residuals(self, include_fixed: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Unbalanced forces of the coupled system at the last step: on the free particles
         [n, 2] and on the FE nodes [nodes, 2] (a tied particle's share moved to the nodes
-        through ``N^T`` when the tie is a multiplier).  On prescribed node components they
+        through ``N^T`` when the tie is a multiplier, and its moment through ``R^T`` when
+        its rotation is tied too).  On prescribed node components they
         are zero, or with ``include_fixed`` minus the reactions there."""
         fem, sim = self.fem, self.sim
         r_n = self._last_scale * fem.f_ext - fem.f_int + fem.f_add
@@ -411,6 +418,8 @@ class DemFemSystem:
         if self.constraint == "lagrange":
             r_n += np.asarray(self.N.T @ r_p[self.tied])
             r_p[self.tied] = 0.0
+            if self.R is not None:  # and the tied moments through R^T
+                r_n += (self.R.T @ sim.mvec[self.tied]).reshape(-1, 2)
         if not include_fixed:
             r_n[fem.fix] = 0.0
         return r_p, r_n
