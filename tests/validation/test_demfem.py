@@ -508,29 +508,32 @@ def test_patch_test_square_lattice_at_45_degrees_ties_the_rotations():
     assert np.abs(d.theta[setup.system.tied] - R @ setup.system.fem.u.ravel()).max() < 1e-15
 
 
-def test_rotation_tie_leaves_prescribed_rotations_alone():
-    """A tied disc whose rotation is prescribed keeps it (its rotation is not tied; a row
-    for it would constrain the FE field, and rows of several such discs in one element are
-    dependent): fixed after the first step, it does not turn; with every tied disc's
-    rotation fixed the block stays bounded and the translations stay tied."""
+def test_rotation_tie_governs_prescribed_rotations_of_tied_discs():
+    """The tie governs a tied disc's rotation even where a condition prescribes it (with
+    a zero inverse inertia its row would constrain the FE field, and rows of several such
+    discs in one element would make the joint matrix singular; a fix kept in the DEM step
+    would reset the rotations every step, against the tie): with
+    every tied disc's rotation fixed, the fixes are released with a note, and the
+    undamped drifting block keeps its energy (as in the test below), stays bounded and
+    keeps its translations and rotations tied."""
     setup = patch_block(45.0, packing="square", damping="none")
     system = setup.system
     assert system.R is not None
     d, fem, t = system.sim.discs, system.fem, system.tied
-    fem.v[:] = 1e-3 * np.random.default_rng(1).normal(size=fem.v.shape)
-    system.step(1)
-    p = t[len(t) // 2]
-    d.fix[p, 2] = 1
-    d.vpres[p, 2] = 0.0
-    theta = d.theta[p]
-    system.step(20)
-    assert d.theta[p] == theta and d.omega[p] == 0.0
     d.fix[t, 2] = 1
     d.vpres[t, 2] = 0.0
+    fem.v[:] = 1e-3 * np.random.default_rng(1).normal(size=fem.v.shape) + [0.2, -0.1]
+    d.v[t] = system.N @ fem.v
+    d.omega[t] = system.R @ fem.v.ravel()
+    d.v[np.setdiff1d(np.arange(setup.n_real), t)] = [0.2, -0.1]
+    d.v[setup.n_real:] = 0.0
     v0 = np.abs(fem.v).max()
-    system.step(200)
+    _assert_energy_and_momentum_kept(system, blocks=4, steps=50)
+    assert not d.fix[t, 2].any()
+    assert any(n.startswith("rotation conditions on tied") for n in system.notes)
     assert np.abs(fem.v).max() < 10 * v0
     assert np.abs(d.v[t] - system.N @ fem.v).max() < 1e-10 * v0
+    assert np.abs(d.omega[t] - system.R @ fem.v.ravel()).max() < 1e-10 * np.abs(d.omega[t]).max()
 
 
 def test_rotation_tie_balances_the_tied_moments_at_equilibrium():

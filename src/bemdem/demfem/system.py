@@ -234,10 +234,12 @@ class DemFemSystem:
     def _factor_rotation(self):
         """The joint multiplier matrix of translations and rotations (see the module)."""
         d, k, nn = self.sim.discs, len(self.tied), self.fem.u.shape[0]
-        # a tied particle whose rotation is prescribed keeps it: its row would constrain the
-        # FE field instead (and rows of several such particles in one element are
-        # dependent, the joint matrix singular)
-        free = np.flatnonzero(d.fix[self.tied, 2] == 0)
+        # the tie governs a tied particle's rotation even where a condition prescribes it:
+        # with a zero inverse inertia its row would constrain the FE field instead (rows of
+        # several such particles in one element are dependent, the joint matrix singular),
+        # and left out, its moment would not reach the nodes (the consistent weights count
+        # on that: a patch test holding the tied rotations read 1e-4 off)
+        free = np.arange(k)
         self._rot_rows = free
         Nc = self.N.tocoo()
         C = sp.vstack([sp.csr_matrix((Nc.data, (Nc.row, 2 * Nc.col)), shape=(k, 2 * nn)),
@@ -313,6 +315,13 @@ class DemFemSystem:
     def _step(self, n: int, load) -> None:
         sim, fem, d = self.sim, self.fem, self.sim.discs
         lagrange = self.constraint == "lagrange"
+        if lagrange and self.R is not None and d.fix[self.tied, 2].any():
+            # the tie governs the tied particles' rotations (see _factor_rotation): a
+            # condition's fix would reset them every step and take energy out
+            d.fix[self.tied, 2] = 0
+            if not any(n.startswith("rotation conditions on tied") for n in self.notes):
+                self.notes.append("rotation conditions on tied particles are left to the "
+                                  "tie: their rotations follow the FE field's")
         if lagrange:
             self._factor()
             gap = np.zeros((len(self.tied), 2))
