@@ -73,7 +73,8 @@ def demfem(fem_poly, dem_poly, *, packing="square", r=0.0125, size=0.025, nu=0.0
         "fem": {"boundary": {"polygon": [list(map(float, p)) for p in fem_poly]},
                 "element": "quad4", "size": size},
         "dem": {"region": {"polygon": [list(map(float, p)) for p in dem_poly]},
-                "packing": {"kind": packing, "radius": r},
+                "packing": packing if isinstance(packing, dict) else {"kind": packing,
+                                                                      "radius": r},
                 "bonds": {"kn": "auto", "kt": "auto"},
                 "damping": {"kind": damping, "coefficient": 0.7}},
         "overlap": {"weighting": weighting, "constraint": constraint, "penalty": penalty},
@@ -590,15 +591,7 @@ def _random_block(deg, seed, weighting="linear"):
     dem = _rotate([[0, 0], [0.4, 0], [0.4, 0.25], [0, 0.25]], deg)
     fem = _rotate([[0, 0.15], [0.4, 0.15], [0.4, 0.4], [0, 0.4]], deg)
     pk = {"kind": "random", "r_min": 0.008, "r_max": 0.014, "seed": seed}
-    sub = {"type": "dem_fem", "material": "rock",
-           "fem": {"boundary": {"polygon": [list(map(float, p)) for p in fem]},
-                   "element": "quad4", "size": 0.025},
-           "dem": {"region": {"polygon": [list(map(float, p)) for p in dem]}, "packing": pk,
-                   "bonds": {"kn": "auto", "kt": "auto"},
-                   "damping": {"kind": "local", "coefficient": 0.7}},
-           "overlap": {"weighting": weighting, "constraint": "lagrange"},
-           "quasi_static": {"tolerance": 1e-9}, "conditions": []}
-    return build_demfem(_model(sub, 0.2), "sub"), dem, pk
+    return demfem(fem, dem, packing=pk, nu=0.2, weighting=weighting), dem, pk
 
 
 def _rms(e):

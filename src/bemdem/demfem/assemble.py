@@ -94,22 +94,36 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
             # a bond with an untied end keeps its full stiffness: the untied discs, all of
             # whose bonds then have weight 1, balance under a uniform strain by themselves
             a_b[~tie_me[bonds.i] | ~tie_me[bonds.j]] = 1.0
+    tie_ops = {}
+
+    def tie_of(k):
+        if k not in tie_ops:
+            tie_ops[k] = tie_operator(mesh, x[tied], ties[k])
+        return tie_ops[k]
+
+    gauss_weight = []  # the FEM's weights at its Gauss points, built when first needed
+
+    def consistency(k, attempts, rotation_tie=None):
+        if not gauss_weight:
+            gauss_weight.append(FemModel(mesh, material, density, discs.thickness,
+                                         weight=bridging.fem_weight).gauss_weight)
+        return affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt, a_b,
+                                  tied, tie_of(k), mesh, d_matrix(material), discs.thickness,
+                                  gauss_weight[0], bridging.is_fem_end, attempts=attempts,
+                                  rotation_tie=rotation_tie)
+
     tie, c, chosen = None, None, None
     for k, cells in enumerate(ties):
-        tie_k = tie_operator(mesh, x[tied], cells)
+        tie_k = tie_of(k)
         if not (bonds.n and consistent and bridging.kind != "none"):
             tie, chosen = tie_k, cells
             break
-        probe = FemModel(mesh, material, density, discs.thickness, weight=bridging.fem_weight)
         # a first of two ties is a trial: one attempt (a failing one on a fine hexagonal
         # column took 55 s with all six); so is the translation tie when the rotation tie
         # can follow (the tunnel's six failing attempts took 5.5 s; over 64 patch blocks
         # none that failed its first attempt passed a later one)
         last = k == len(ties) - 1 and constraint != "lagrange"
-        c_k = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt, a_b,
-                                 tied, tie_k, mesh, d_matrix(material), discs.thickness,
-                                 probe.gauss_weight, bridging.is_fem_end,
-                                 attempts=6 if last else 1)
+        c_k = consistency(k, 6 if last else 1)
         if tie is None or c_k.consistent:
             tie, c, chosen = tie_k, c_k, cells
         if c_k.consistent:
@@ -121,14 +135,9 @@ def weighted_system(discs: Discs, bonds: Bonds, law: ContactLaw, damping: Dampin
         # and the moments reach the nodes through the FE field's rotation
         R = rotation_operator(mesh, x[tied])
         for k, cells in enumerate(ties):
-            tie_k = tie_operator(mesh, x[tied], cells) if cells is not chosen else tie
-            c_k = affine_consistency(x, discs.radius, bonds.i, bonds.j, bonds.kn, bonds.kt,
-                                     a_b, tied, tie_k, mesh, d_matrix(material),
-                                     discs.thickness, probe.gauss_weight, bridging.is_fem_end,
-                                     attempts=1 if k < len(ties) - 1 else 6,
-                                     rotation_tie=R)
+            c_k = consistency(k, 1 if k < len(ties) - 1 else 6, rotation_tie=R)
             if c_k.consistent:
-                tie, c, chosen, rot_tie = tie_k, c_k, cells, R
+                tie, c, chosen, rot_tie = tie_of(k), c_k, cells, R
                 notes.append("overlap: the tied particles' rotations follow the FE field's "
                              "(with their translations alone no stable consistent weights "
                              "were found)")

@@ -238,14 +238,13 @@ class DemFemSystem:
         # with a zero inverse inertia its row would constrain the FE field instead (rows of
         # several such particles in one element are dependent, the joint matrix singular),
         # and left out, its moment would not reach the nodes (the consistent weights count
-        # on that: a patch test holding the tied rotations read 1e-4 off)
-        free = np.arange(k)
-        self._rot_rows = free
+        # on that: a patch test holding the tied rotations read 1e-4 off); _step releases
+        # such fixes
         Nc = self.N.tocoo()
         C = sp.vstack([sp.csr_matrix((Nc.data, (Nc.row, 2 * Nc.col)), shape=(k, 2 * nn)),
                        sp.csr_matrix((Nc.data, (Nc.row, 2 * Nc.col + 1)), shape=(k, 2 * nn)),
-                       self.R[free]]).tocsr()
-        inv_th = 1.0 / d.inertia[self.tied[free]]
+                       self.R]).tocsr()
+        inv_th = 1.0 / d.inertia[self.tied]
         self._inv_p3 = np.concatenate([self._inv_mp[:, 0], self._inv_mp[:, 1], inv_th])
         self._inv_n2 = self._inv_mn.ravel()
         self._C, self._CT = C, C.T.tocsr()
@@ -264,25 +263,24 @@ class DemFemSystem:
         """The velocity projection of translations and rotations together."""
         d, f, k, dt = self.sim.discs, self.fem, len(self.tied), self.dt
         t = self.tied
-        tr = t[self._rot_rows]
-        gap = np.concatenate([d.v[t, 0], d.v[t, 1], d.omega[tr]]) - self._C @ f.v.ravel()
+        gap = np.concatenate([d.v[t, 0], d.v[t, 1], d.omega[t]]) - self._C @ f.v.ravel()
         if self._dead3 is not None:
             gap[self._dead3] = 0.0
         mu = self._lu3 @ gap if isinstance(self._lu3, np.ndarray) else self._lu3.solve(gap)
         dv = self._inv_p3 * mu
         d.v[t, 0] -= dv[:k]
         d.v[t, 1] -= dv[k:2 * k]
-        d.omega[tr] -= dv[2 * k:]
+        d.omega[t] -= dv[2 * k:]
         d.u[t, 0] -= dv[:k] * dt
         d.u[t, 1] -= dv[k:2 * k] * dt
-        d.theta[tr] -= dv[2 * k:] * dt
+        d.theta[t] -= dv[2 * k:] * dt
         fn = self._CT @ mu
         dvn = (self._inv_n2 * fn).reshape(-1, 2)
         f.v += dvn
         f.u += dvn * dt
         self._fc_p[:, 0] -= mu[:k] / dt
         self._fc_p[:, 1] -= mu[k:2 * k] / dt
-        self._fc_m[self._rot_rows] -= mu[2 * k:] / dt
+        self._fc_m -= mu[2 * k:] / dt
         self._fc_n += fn.reshape(-1, 2) / dt
 
     # ------------------------------------------------------------------ stepping
