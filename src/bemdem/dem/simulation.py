@@ -151,6 +151,55 @@ class Simulation:
         self._x_build = d.u.copy()
         self.rebuilds += 1
 
+    def rebuild_neighbours(self) -> None:
+        """Rebuild the list of unbonded neighbour pairs from the current positions.
+
+        Pairs whose centres are closer than the sum of their radii plus the skin enter
+        the list; a pair kept from the previous list keeps its tangential force.  The
+        contact forces are reset to zero (the next :meth:`step` recomputes them).  Call it
+        after the positions change other than through :meth:`step` (e.g. a restored
+        state).
+        """
+        self._rebuild()
+
+    @property
+    def bond_forces(self) -> np.ndarray:
+        """Force of each bond on its first particle ``bonds.i`` ``[nb, 2]``, N, global frame.
+
+        The second particle ``bonds.j`` receives the opposite force.  Broken bonds carry
+        their compressive contact force (zero when apart).  The array is the one the
+        last :meth:`step` wrote (read-only view).
+        """
+        view = self._bf.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def contact_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The current unbonded neighbour pairs ``(ci, cj)``, two int arrays ``[nc]``.
+
+        The list holds every pair within the neighbour skin, touching or not; it changes
+        at each neighbour rebuild.  Row ``c`` of :attr:`contact_forces` belongs to the
+        pair ``(ci[c], cj[c])``.
+        """
+        ci = self._ci.view()
+        cj = self._cj.view()
+        ci.flags.writeable = False
+        cj.flags.writeable = False
+        return ci, cj
+
+    @property
+    def contact_forces(self) -> np.ndarray:
+        """Force of each unbonded pair on its first particle ``ci`` ``[nc, 2]``, N, global frame.
+
+        The second particle ``cj`` receives the opposite force; pairs not in contact have
+        zero force.  Rows follow :attr:`contact_pairs`; the array is the one the last
+        :meth:`step` wrote (zero right after a neighbour rebuild; read-only view).
+        """
+        view = self._cf.view()
+        view.flags.writeable = False
+        return view
+
     @property
     def pairs(self) -> np.ndarray:
         """Current unbonded neighbour pairs ``[c, 2]`` (within the skin; touching or not)."""
@@ -255,6 +304,16 @@ class Simulation:
     def total_energy(self) -> float:
         """Kinetic plus strain energy, J."""
         return self.discs.kinetic_energy() + self.strain_energy()
+
+    def check_finite(self) -> None:
+        """Raise :class:`SolverError` if a particle's displacement or velocity is not finite.
+
+        Raises
+        ------
+        SolverError
+            Naming the first such particle, the step and the time; the state is kept.
+        """
+        self._check_finite()
 
     def _check_finite(self):
         d = self.discs
