@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from bemdem.coupling import (
+    DIRICHLET,
     IQNILS,
     Aitken,
     Constant,
@@ -69,7 +70,7 @@ class LinearPartner:
         u, f, dirichlet = np.zeros(n), np.zeros(n), np.zeros(n, bool)
         for key, cond in conditions.items():
             s = self.slices[key]
-            if cond.kind == "dirichlet":
+            if cond.kind == DIRICHLET:
                 u[s], dirichlet[s] = cond.values.ravel(), True
             else:
                 f[s] = cond.values.ravel()
@@ -394,7 +395,7 @@ def test_action_reaction_and_final_state(beta):
         np.testing.assert_array_equal(result.states["i"][name].u, last.u)
         np.testing.assert_array_equal(result.states["i"][name].f, last.f)
     kind, values = partners["B"].last_conditions["i"]
-    assert kind == "dirichlet"
+    assert kind == DIRICHLET
     np.testing.assert_array_equal(values, result.states["i"]["B"].u)
 
 
@@ -469,6 +470,36 @@ def test_progress_and_costs():
     data = json.loads(json.dumps(result.to_dict()))
     assert data["sequence"]["solve_order"] == ["B", "A"]
     assert data["accelerator"]["type"] == "aitken"
+
+
+def test_progress_event_keys():
+    # The keys documented in couple(): consumers build typed events from them.
+    partners, interfaces, _, _ = grounded_spring_model()
+    events = []
+    result = run(
+        partners, interfaces, Aitken(), tolerance=TOL, max_iterations=40, progress=events.append
+    )
+    solve_keys = {"event", "iteration", "partner", "seconds"}
+    iteration_keys = {
+        "event",
+        "iteration",
+        "residual",
+        "residual_norm",
+        "force_residual",
+        "converged",
+        "tolerance",
+        "max_iterations",
+    }
+    assert {frozenset(e) for e in events} == {frozenset(solve_keys), frozenset(iteration_keys)}
+    iters = [e for e in events if e["event"] == "iteration"]
+    assert [e["iteration"] for e in iters] == list(range(1, result.iterations + 1))
+    assert all(e["tolerance"] == TOL and e["max_iterations"] == 40 for e in iters)
+    assert [e["force_residual"] for e in iters] == result.force_residuals
+    assert [e["residual_norm"] for e in iters] == [h["residual_norm"] for h in result.history]
+    assert [e["converged"] for e in iters] == [False] * (result.iterations - 1) + [True]
+    for e in events:
+        if e["event"] == "solve":
+            assert e["partner"] in partners and e["seconds"] >= 0.0
 
 
 def test_reuse_across_load_steps():

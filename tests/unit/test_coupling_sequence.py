@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from bemdem.coupling import (
+    DIRICHLET,
+    NEUMANN,
     Condition,
     Interface,
     Sequence,
@@ -23,7 +25,7 @@ from bemdem.coupling import (
 )
 from bemdem.errors import ModelError
 
-D, N = "dirichlet", "neumann"
+D, N = DIRICHLET, NEUMANN
 
 
 def chain():
@@ -236,13 +238,19 @@ def test_interface_validation():
         Interface("ab", "A", "B").other("C")
 
 
+def test_condition_kind_values():
+    # The kinds are plain strings: summary.json and partners may spell them out.
+    assert (DIRICHLET, NEUMANN) == ("dirichlet", "neumann")
+    assert Condition("neumann", np.zeros((1, 2))).kind == NEUMANN
+
+
 def test_condition_and_state_validation():
-    c = Condition("dirichlet", [[0.0, 1.0], [2.0, 3.0]])
+    c = Condition(DIRICHLET, [[0.0, 1.0], [2.0, 3.0]])
     assert c.values.dtype == np.float64 and c.values.shape == (2, 2)
     with pytest.raises(ModelError, match="'robin'"):
         Condition("robin", np.zeros((2, 2)))
     with pytest.raises(ModelError, match=r"\[n, 2\]"):
-        Condition("neumann", np.zeros(4))
+        Condition(NEUMANN, np.zeros(4))
     s = State(np.zeros((3, 2)), np.ones((3, 2)))
     assert s.f.shape == (3, 2)
     with pytest.raises(ModelError, match="shape"):

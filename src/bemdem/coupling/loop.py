@@ -148,13 +148,50 @@ class Result:
 
 @dataclass(frozen=True)
 class _Slot:
-    """One interface as the loop sees it: sides, node count and block of ``x``."""
+    """One interface as the loop sees it.
+
+    Attributes
+    ----------
+    key : str
+        The interface key.
+    dirichlet, neumann : str
+        The subdomains that receive displacements and forces on it.
+    nodes : int
+        Number of matched interface nodes.
+    block : slice
+        The interface's block of the unknown vector ``x`` (``2 * nodes`` entries).
+    """
 
     key: str
     dirichlet: str
     neumann: str
     nodes: int
     block: slice
+
+
+@dataclass(frozen=True, eq=False)
+class _Measures:
+    """What the convergence test (eq. 24) finds at the end of one iteration.
+
+    Attributes
+    ----------
+    x_tilde : ndarray
+        The displacements the Neumann sides computed, laid out as ``x``.
+    residual : float
+        Eq. 24 value ``|x_tilde - x| / |x_tilde|``.
+    residual_norm : float
+        ``|x_tilde - x|``.
+    force_residual : float
+        Action-reaction mismatch of the reported interface forces.
+    converged : bool
+        True if ``residual < tolerance`` (eq. 24).
+    """
+
+    x_tilde: np.ndarray
+    residual: float
+    residual_norm: float
+    force_residual: float
+    converged: bool
 
 
 def couple(
@@ -193,9 +230,7 @@ def couple(
         Relaxation of the forces handed to the Neumann sides, eq. 26, ``0 < beta <= 1``
         (default 1: none).
     progress : callable, optional
-        Called with a dict after each partner solve (``event="solve"``, ``iteration``,
-        ``partner``, ``seconds``) and after each iteration (``event="iteration"``,
-        ``iteration``, ``residual``, ``residual_norm``, ``force_residual``, ``converged``).
+        Called with a dict after each partner solve and after each iteration; see Notes.
     initial : mapping of str to ndarray [n, 2], optional
         Starting displacements of the Dirichlet side of some interfaces (default zero, as
         in the paper), e.g. the previous load step's answer.
@@ -218,8 +253,476 @@ def couple(
         :class:`~bemdem.coupling.DivergenceMonitor`) or a partner's failure; the partial
         result is attached as ``err.result``.  Other errors raised by partners pass
         through, also with ``err.result`` attached.
+
+    Notes
+    -----
+    ``progress`` receives two kinds of event, as plain dicts with exactly these keys:
+
+    After each partner solve (a partner skipped because its conditions did not change
+    sends none):
+
+    - ``"event"`` : str, ``"solve"``;
+    - ``"iteration"`` : int, the coupling iteration, from 1;
+    - ``"partner"`` : str, the name of the partner just solved;
+    - ``"seconds"`` : float, wall-clock time of its ``solve()`` call [s].
+
+    After each iteration, once its eq. 24 value is known and the divergence check has
+    passed (the iteration that diverges sends none):
+
+    - ``"event"`` : str, ``"iteration"``;
+    - ``"iteration"`` : int, the coupling iteration, from 1;
+    - ``"residual"`` : float, the eq. 24 value ``|x_tilde - x| / |x_tilde|`` (the entry
+      of ``Result.residuals``);
+    - ``"residual_norm"`` : float, ``|x_tilde - x|`` [m];
+    - ``"force_residual"`` : float, the action-reaction mismatch
+      ``|f_a + f_b| / max(|f_a|, |f_b|)`` (the entry of ``Result.force_residuals``);
+    - ``"converged"`` : bool, ``residual < tolerance``: this is the last iteration;
+    - ``"tolerance"`` : float, the eq. 24 tolerance;
+    - ``"max_iterations"`` : int, the most iterations this call runs.
+
+    An exception raised by ``progress`` ends the loop like a partner's failure
+    (``status="failed"``, partial result attached).
     """
     interfaces = list(interfaces)
+    tolerance, max_iterations, beta, node_tolerance = _parameters(
+        tolerance, max_iterations, beta, node_tolerance
+    )
+    _check_accelerator(accelerator)
+    slots, by_partner = _layout(partners, interfaces, sequence, node_tolerance)
+    x = _initial(slots, initial)
+    accelerator.new_step()
+    loop = _Loop(
+        partners=partners,
+        sequence=sequence,
+        accelerator=accelerator,
+        tolerance=tolerance,
+        max_iterations=max_iterations,
+        beta=beta,
+        progress=progress,
+        slots=slots,
+        by_partner=by_partner,
+        x=x,
+    )
+    return loop.run()
+
+
+@dataclass(eq=False)
+class _Loop:
+    """The state of one :func:`couple` call between and during its iterations.
+
+    Each iteration runs the phases in turn: :meth:`solve_sequence` (conditions from the
+    neighbours, solves, checked states), :meth:`convergence_test` (eq. 24),
+    :meth:`record`, :meth:`check_divergence`, :meth:`report_iteration` and, unless
+    converged, :meth:`accelerate` (eq. 25 or an accelerator).
+
+    Attributes
+    ----------
+    partners, sequence, accelerator, tolerance, max_iterations, beta, progress
+        As given to :func:`couple` (checked).
+    slots : list of _Slot
+        The interfaces in the order of ``x``.
+    by_partner : dict of str to list of _Slot
+        The interfaces of each partner.
+    x : ndarray
+        The current iterate: displacements handed to the Dirichlet sides.
+    order : list of str
+        The solve order.
+    monitor : DivergenceMonitor
+        The divergence check of the residual norms.
+    latest : dict of (str, str) to State
+        ``latest[(interface key, partner)]``: the state of the partner's last solve.
+    previous : dict of str to dict of str to Condition
+        The conditions of each partner's last solve.
+    handed : dict of str to ndarray
+        The force last handed to the Neumann side of each interface (``f_old`` of eq. 26).
+    solves, costs, residuals, force_residuals, history
+        The records that become the :class:`Result`.
+    diverged : bool
+        True once divergence has been detected (status ``"diverged"``, not ``"failed"``).
+    """
+
+    partners: Mapping[str, Partner]
+    sequence: Sequence
+    accelerator: Accelerator
+    tolerance: float
+    max_iterations: int
+    beta: float
+    progress: Callable[[dict], None] | None
+    slots: list[_Slot]
+    by_partner: dict[str, list[_Slot]]
+    x: np.ndarray
+    order: list[str] = field(init=False)
+    monitor: DivergenceMonitor = field(init=False)
+    latest: dict[tuple[str, str], State] = field(default_factory=dict)
+    previous: dict[str, dict[str, Condition]] = field(default_factory=dict)
+    handed: dict[str, np.ndarray] = field(default_factory=dict)
+    solves: dict[str, int] = field(init=False)
+    costs: dict[str, list[dict]] = field(init=False)
+    residuals: list[float] = field(default_factory=list)
+    force_residuals: list[float] = field(default_factory=list)
+    history: list[dict] = field(default_factory=list)
+    diverged: bool = False
+
+    def __post_init__(self) -> None:
+        self.monitor = DivergenceMonitor(name="coupling")
+        self.order = list(self.sequence.solve_order)
+        self.solves = {name: 0 for name in self.order}
+        self.costs = {name: [] for name in self.order}
+
+    def run(self) -> Result:
+        """Iterate until eq. 24 holds or ``max_iterations`` have run.
+
+        Returns
+        -------
+        Result
+            Status ``"converged"`` or ``"max_iterations"``.
+
+        Raises
+        ------
+        Exception
+            Whatever a phase raises, with the partial :class:`Result` attached as
+            ``err.result`` (status ``"diverged"`` or ``"failed"``).
+        """
+        try:
+            for iteration in range(1, self.max_iterations + 1):
+                if self.iterate(iteration):
+                    return self.result(True, "converged")
+        except Exception as err:
+            self.attach_result(err)
+            raise
+        return self.result(False, "max_iterations")
+
+    def iterate(self, iteration: int) -> bool:
+        """Run one coupling iteration, ``x_tilde = H(x)``, and the update of ``x``.
+
+        Parameters
+        ----------
+        iteration : int
+            The iteration number, from 1.
+
+        Returns
+        -------
+        bool
+            True if eq. 24 holds (``x`` is then left as it is).
+        """
+        started = time.perf_counter()
+        solved, skipped = self.solve_sequence(iteration)
+        measures = self.convergence_test()
+        self.record(iteration, measures, solved, skipped, started)
+        self.check_divergence(iteration, measures)
+        self.report_iteration(iteration, measures)
+        if measures.converged:
+            return True
+        self.accelerate(iteration, measures.x_tilde)
+        return False
+
+    def solve_sequence(self, iteration: int) -> tuple[list[str], list[str]]:
+        """Solve the partners once each, in the solve order, on their neighbours' latest states.
+
+        A partner whose conditions equal those of its previous solve is skipped and its
+        previous states are kept.
+
+        Parameters
+        ----------
+        iteration : int
+            The iteration number, from 1.
+
+        Returns
+        -------
+        solved, skipped : list of str
+            The partners solved and those skipped, in the solve order.
+        """
+        solved: list[str] = []
+        skipped: list[str] = []
+        for name in self.order:
+            conditions = self.conditions(name)
+            if _same(conditions, self.previous.get(name)):
+                skipped.append(name)
+                continue
+            self.solve(iteration, name, conditions)
+            solved.append(name)
+        return solved, skipped
+
+    def conditions(self, name: str) -> dict[str, Condition]:
+        """The conditions of partner ``name`` on each of its interfaces.
+
+        Parameters
+        ----------
+        name : str
+            The partner.
+
+        Returns
+        -------
+        dict of str to Condition
+            The current iterate ``x`` where it is the Dirichlet side; the relaxed force of
+            eq. 26 (:meth:`relaxed_force`) where it is the Neumann side.
+        """
+        conditions: dict[str, Condition] = {}
+        for slot in self.by_partner[name]:
+            if slot.dirichlet == name:
+                values = self.x[slot.block].reshape(slot.nodes, 2).copy()
+                conditions[slot.key] = Condition(DIRICHLET, values)
+            else:
+                conditions[slot.key] = Condition(NEUMANN, self.relaxed_force(slot).copy())
+        return conditions
+
+    def relaxed_force(self, slot: _Slot) -> np.ndarray:
+        """The force for the Neumann side of ``slot``, eq. 26, remembered as ``f_old``.
+
+        ``f_next = beta f_new + (1 - beta) f_old``, with ``f_new`` minus the Dirichlet
+        side's latest reaction (action and reaction) and ``f_old`` the force handed in the
+        previous iteration; ``f_new`` itself in the first iteration or for ``beta = 1``.
+
+        Parameters
+        ----------
+        slot : _Slot
+            The interface.
+
+        Returns
+        -------
+        ndarray, shape [n, 2]
+            The nodal forces exerted on the Neumann side [N/m].
+        """
+        f_new = -self.latest[(slot.key, slot.dirichlet)].f
+        f_old = self.handed.get(slot.key)
+        if f_old is None or self.beta == 1.0:
+            f = f_new
+        else:
+            f = self.beta * f_new + (1.0 - self.beta) * f_old
+        self.handed[slot.key] = f
+        return f
+
+    def solve(self, iteration: int, name: str, conditions: dict[str, Condition]) -> None:
+        """Solve partner ``name``, keep its checked states and cost, report the solve.
+
+        Parameters
+        ----------
+        iteration : int
+            The iteration number, from 1.
+        name : str
+            The partner.
+        conditions : dict of str to Condition
+            Its conditions (:meth:`conditions`).
+
+        Raises
+        ------
+        SolverError
+            If the partner's answer is not a finite State of the right shape on each of
+            its interfaces.
+        """
+        partner = self.partners[name]
+        t0 = time.perf_counter()
+        states = partner.solve(conditions)
+        seconds = time.perf_counter() - t0
+        for key, state in _checked(name, states, self.by_partner[name]).items():
+            self.latest[(key, name)] = state
+        self.previous[name] = conditions
+        self.solves[name] += 1
+        last_cost = getattr(partner, "last_cost", None)
+        if callable(last_cost):
+            cost = last_cost()
+            if cost is not None:
+                self.costs[name].append({"iteration": iteration, **dict(cost)})
+        if self.progress is not None:
+            self.progress(
+                {"event": "solve", "iteration": iteration, "partner": name, "seconds": seconds}
+            )
+
+    def convergence_test(self) -> _Measures:
+        """Eq. 24 on the Neumann sides' displacements, and the force mismatch.
+
+        Returns
+        -------
+        _Measures
+            ``x_tilde``, ``|x_tilde - x| / |x_tilde|``, ``|x_tilde - x|``, the
+            action-reaction mismatch of the latest interface forces, and whether eq. 24
+            holds.
+        """
+        empty = [np.zeros(0)]
+        x_tilde = np.concatenate(
+            [self.latest[(s.key, s.neumann)].u.ravel() for s in self.slots] or empty
+        )
+        f_d = [self.latest[(s.key, s.dirichlet)].f.ravel() for s in self.slots] or empty
+        f_n = [self.latest[(s.key, s.neumann)].f.ravel() for s in self.slots] or empty
+        residual = relative_change(x_tilde, self.x)
+        return _Measures(
+            x_tilde=x_tilde,
+            residual=residual,
+            residual_norm=float(np.linalg.norm(x_tilde - self.x)),
+            force_residual=force_mismatch(np.concatenate(f_n), np.concatenate(f_d)),
+            converged=residual < self.tolerance,
+        )
+
+    def record(
+        self,
+        iteration: int,
+        measures: _Measures,
+        solved: list[str],
+        skipped: list[str],
+        started: float,
+    ) -> None:
+        """Append the iteration to the residuals and the history of the Result.
+
+        Parameters
+        ----------
+        iteration : int
+            The iteration number, from 1.
+        measures : _Measures
+            The iteration's convergence test.
+        solved, skipped : list of str
+            The partners solved and skipped.
+        started : float
+            ``time.perf_counter()`` at the start of the iteration.
+        """
+        self.residuals.append(measures.residual)
+        self.force_residuals.append(measures.force_residual)
+        self.history.append(
+            {
+                "iteration": iteration,
+                "residual": measures.residual,
+                "residual_norm": measures.residual_norm,
+                "force_residual": measures.force_residual,
+                "solved": solved,
+                "skipped": skipped,
+                "seconds": time.perf_counter() - started,
+            }
+        )
+
+    def check_divergence(self, iteration: int, measures: _Measures) -> None:
+        """Stop on non-finite values or residual growth (:class:`DivergenceMonitor`).
+
+        Parameters
+        ----------
+        iteration : int
+            The iteration number, from 1.
+        measures : _Measures
+            The iteration's convergence test.
+
+        Raises
+        ------
+        SolverError
+            On divergence, with advice on relaxation; sets ``diverged``.
+        """
+        x_tilde = measures.x_tilde
+        try:
+            self.monitor.check(
+                iteration, measures.residual_norm, x_tilde, scale=float(np.linalg.norm(x_tilde))
+            )
+        except SolverError as err:
+            self.diverged = True
+            raise SolverError(
+                f"{err}; lower the relaxation (alpha, beta) or use an accelerator (Aitken, IQN-ILS)"
+            ) from err
+
+    def report_iteration(self, iteration: int, measures: _Measures) -> None:
+        """Send the ``"iteration"`` event to ``progress`` (keys in :func:`couple`).
+
+        Parameters
+        ----------
+        iteration : int
+            The iteration number, from 1.
+        measures : _Measures
+            The iteration's convergence test.
+        """
+        if self.progress is None:
+            return
+        self.progress(
+            {
+                "event": "iteration",
+                "iteration": iteration,
+                "residual": measures.residual,
+                "residual_norm": measures.residual_norm,
+                "force_residual": measures.force_residual,
+                "converged": measures.converged,
+                "tolerance": self.tolerance,
+                "max_iterations": self.max_iterations,
+            }
+        )
+
+    def accelerate(self, iteration: int, x_tilde: np.ndarray) -> None:
+        """Replace ``x`` by the accelerator's next iterate (eq. 25 for ``Constant``).
+
+        Parameters
+        ----------
+        iteration : int
+            The iteration number, from 1.
+        x_tilde : ndarray
+            The Neumann sides' displacements, ``H(x)``.
+
+        Raises
+        ------
+        SolverError
+            If the next iterate has the wrong shape or non-finite values; sets ``diverged``.
+        """
+        x_next = np.asarray(self.accelerator.update(self.x, x_tilde), dtype=np.float64).ravel()
+        if x_next.shape != self.x.shape or not np.all(np.isfinite(x_next)):
+            what = self.accelerator.to_dict().get("type", type(self.accelerator).__name__)
+            self.diverged = True
+            raise SolverError(
+                f"coupling: accelerator {what!r} returned an iterate of shape "
+                f"{x_next.shape} (expected {self.x.shape}) or with non-finite values at "
+                f"iteration {iteration}"
+            )
+        self.x = x_next
+        self.history[-1]["accelerator"] = self.accelerator.to_dict()
+
+    def result(self, converged: bool, status: str) -> Result:
+        """The :class:`Result` of the iterations run so far.
+
+        Parameters
+        ----------
+        converged : bool
+            Whether eq. 24 held.
+        status : str
+            ``"converged"``, ``"max_iterations"``, ``"diverged"`` or ``"failed"``.
+
+        Returns
+        -------
+        Result
+            Copies of the records; the states of the partners' last solves.
+        """
+        states: dict[str, dict[str, State]] = {}
+        for (key, name), state in self.latest.items():
+            states.setdefault(key, {})[name] = state
+        return Result(
+            converged=converged,
+            iterations=len(self.history),
+            residuals=list(self.residuals),
+            force_residuals=list(self.force_residuals),
+            states=states,
+            solves=dict(self.solves),
+            costs={k: list(v) for k, v in self.costs.items()},
+            history=list(self.history),
+            status=status,
+            tolerance=self.tolerance,
+            sequence=self.sequence.to_dict(),
+            accelerator=self.accelerator.to_dict(),
+        )
+
+    def attach_result(self, err: Exception) -> None:
+        """Attach the partial Result to ``err`` as ``err.result``, if it takes attributes.
+
+        Parameters
+        ----------
+        err : Exception
+            The error that ends the loop; status ``"diverged"`` if divergence was detected,
+            else ``"failed"``.
+        """
+        status = "diverged" if self.diverged else "failed"
+        try:
+            err.result = self.result(False, status)
+        except AttributeError:  # exceptions without a __dict__
+            pass
+
+
+def _parameters(tolerance, max_iterations, beta, node_tolerance) -> tuple[float, int, float, float]:
+    """The loop's numeric parameters, checked.
+
+    Returns
+    -------
+    tolerance, max_iterations, beta, node_tolerance
+        As floats (``max_iterations`` as given); ModelError naming a bad one.
+    """
     tolerance = _positive("tolerance", tolerance)
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
         raise ModelError(f"coupling: max_iterations must be an integer, got {max_iterations!r}")
@@ -227,160 +730,18 @@ def couple(
         raise ModelError(f"coupling: max_iterations = {max_iterations!r} must be >= 1")
     beta = _relaxation("coupling", "beta", beta)
     node_tolerance = _positive("node_tolerance", node_tolerance)
+    return tolerance, max_iterations, beta, node_tolerance
+
+
+def _check_accelerator(accelerator) -> None:
+    """ModelError unless ``accelerator`` has ``update``, ``new_step`` and ``to_dict``."""
     for method in ("update", "new_step", "to_dict"):
         if not callable(getattr(accelerator, method, None)):
             raise ModelError(f"coupling: the accelerator {accelerator!r} has no {method}()")
 
-    slots, by_partner = _layout(partners, interfaces, sequence, node_tolerance)
-    x = _initial(slots, initial)
-
-    accelerator.new_step()
-    monitor = DivergenceMonitor(name="coupling")
-    order = list(sequence.solve_order)
-    latest: dict[tuple[str, str], State] = {}
-    previous: dict[str, dict[str, Condition]] = {}
-    handed: dict[str, np.ndarray] = {}
-    solves = {name: 0 for name in order}
-    costs: dict[str, list[dict]] = {name: [] for name in order}
-    residuals: list[float] = []
-    force_residuals: list[float] = []
-    history: list[dict] = []
-
-    def result(converged: bool, status: str) -> Result:
-        states: dict[str, dict[str, State]] = {}
-        for (key, name), state in latest.items():
-            states.setdefault(key, {})[name] = state
-        return Result(
-            converged=converged,
-            iterations=len(history),
-            residuals=list(residuals),
-            force_residuals=list(force_residuals),
-            states=states,
-            solves=dict(solves),
-            costs={k: list(v) for k, v in costs.items()},
-            history=list(history),
-            status=status,
-            tolerance=tolerance,
-            sequence=sequence.to_dict(),
-            accelerator=accelerator.to_dict(),
-        )
-
-    diverged = False
-    try:
-        for iteration in range(1, max_iterations + 1):
-            started = time.perf_counter()
-            solved: list[str] = []
-            skipped: list[str] = []
-            for name in order:
-                conditions: dict[str, Condition] = {}
-                for slot in by_partner[name]:
-                    if slot.dirichlet == name:
-                        values = x[slot.block].reshape(slot.nodes, 2).copy()
-                        conditions[slot.key] = Condition(DIRICHLET, values)
-                    else:
-                        f_new = -latest[(slot.key, slot.dirichlet)].f
-                        f_old = handed.get(slot.key)
-                        f = (
-                            f_new
-                            if f_old is None or beta == 1.0
-                            else (beta * f_new + (1.0 - beta) * f_old)
-                        )
-                        handed[slot.key] = f
-                        conditions[slot.key] = Condition(NEUMANN, f.copy())
-                if _same(conditions, previous.get(name)):
-                    skipped.append(name)
-                    continue
-                partner = partners[name]
-                t0 = time.perf_counter()
-                states = partner.solve(conditions)
-                seconds = time.perf_counter() - t0
-                for key, state in _checked(name, states, by_partner[name]).items():
-                    latest[(key, name)] = state
-                previous[name] = conditions
-                solves[name] += 1
-                solved.append(name)
-                last_cost = getattr(partner, "last_cost", None)
-                if callable(last_cost):
-                    cost = last_cost()
-                    if cost is not None:
-                        costs[name].append({"iteration": iteration, **dict(cost)})
-                if progress is not None:
-                    progress(
-                        {
-                            "event": "solve",
-                            "iteration": iteration,
-                            "partner": name,
-                            "seconds": seconds,
-                        }
-                    )
-
-            x_tilde = np.concatenate(
-                [latest[(s.key, s.neumann)].u.ravel() for s in slots] or [np.zeros(0)]
-            )
-            f_d = [latest[(s.key, s.dirichlet)].f.ravel() for s in slots] or [np.zeros(0)]
-            f_n = [latest[(s.key, s.neumann)].f.ravel() for s in slots] or [np.zeros(0)]
-            residual = relative_change(x_tilde, x)
-            residual_norm = float(np.linalg.norm(x_tilde - x))
-            force_residual = force_mismatch(np.concatenate(f_n), np.concatenate(f_d))
-            residuals.append(residual)
-            force_residuals.append(force_residual)
-            converged = residual < tolerance
-            history.append(
-                {
-                    "iteration": iteration,
-                    "residual": residual,
-                    "residual_norm": residual_norm,
-                    "force_residual": force_residual,
-                    "solved": solved,
-                    "skipped": skipped,
-                    "seconds": time.perf_counter() - started,
-                }
-            )
-            try:
-                monitor.check(
-                    iteration, residual_norm, x_tilde, scale=float(np.linalg.norm(x_tilde))
-                )
-            except SolverError as err:
-                diverged = True
-                raise SolverError(
-                    f"{err}; lower the relaxation (alpha, beta) or use an accelerator "
-                    "(Aitken, IQN-ILS)"
-                ) from err
-            if progress is not None:
-                progress(
-                    {
-                        "event": "iteration",
-                        "iteration": iteration,
-                        "residual": residual,
-                        "residual_norm": residual_norm,
-                        "force_residual": force_residual,
-                        "converged": converged,
-                    }
-                )
-            if converged:
-                return result(True, "converged")
-            x_next = np.asarray(accelerator.update(x, x_tilde), dtype=np.float64).ravel()
-            if x_next.shape != x.shape or not np.all(np.isfinite(x_next)):
-                what = accelerator.to_dict().get("type", type(accelerator).__name__)
-                diverged = True
-                raise SolverError(
-                    f"coupling: accelerator {what!r} returned an iterate of shape "
-                    f"{x_next.shape} (expected {x.shape}) or with non-finite values at "
-                    f"iteration {iteration}"
-                )
-            x = x_next
-            history[-1]["accelerator"] = accelerator.to_dict()
-    except Exception as err:
-        status = "diverged" if diverged else "failed"
-        try:
-            err.result = result(False, status)
-        except AttributeError:  # exceptions without a __dict__
-            pass
-        raise
-    return result(False, "max_iterations")
-
 
 def _positive(name: str, value) -> float:
+    """``value`` as a float if it is a finite number > 0, else ModelError naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise ModelError(f"coupling: {name} must be a number, got {value!r}")
     if not (math.isfinite(value) and value > 0.0):
@@ -394,7 +755,44 @@ def _layout(
     sequence: Sequence,
     node_tolerance: float,
 ) -> tuple[list[_Slot], dict[str, list[_Slot]]]:
-    """Check partners, interfaces and sequence against each other; lay out ``x``."""
+    """Check partners, interfaces and sequence against each other; lay out ``x``.
+
+    Parameters
+    ----------
+    partners, interfaces, sequence, node_tolerance
+        As given to :func:`couple`.
+
+    Returns
+    -------
+    slots : list of _Slot
+        The interfaces, in the given order, with consecutive blocks of ``x``.
+    by_partner : dict of str to list of _Slot
+        The interfaces of each subdomain of the sequence.
+
+    Raises
+    ------
+    ModelError
+        If they do not fit together.
+    """
+    _check_partners(partners, sequence)
+    _check_interface_keys(interfaces, sequence)
+    position = {name: i for i, name in enumerate(sequence.solve_order)}
+    slots: list[_Slot] = []
+    by_partner: dict[str, list[_Slot]] = {name: [] for name in sequence.order}
+    start = 0
+    for itf in interfaces:
+        d, n = _sides(partners, itf, sequence, position)
+        count = _matched_nodes(partners, itf, node_tolerance)
+        slot = _Slot(itf.key, d, n, count, slice(start, start + 2 * count))
+        start += 2 * count
+        slots.append(slot)
+        by_partner[itf.a].append(slot)
+        by_partner[itf.b].append(slot)
+    return slots, by_partner
+
+
+def _check_partners(partners: Mapping[str, Partner], sequence: Sequence) -> None:
+    """ModelError unless the partners are the sequence's subdomains and implement Partner."""
     names = set(sequence.order)
     if sorted(sequence.solve_order) != sorted(sequence.order):
         raise ModelError("coupling: the sequence's solve order is not a permutation of its array")
@@ -415,6 +813,9 @@ def _layout(
         if partner.name != key:
             raise ModelError(f"coupling: partner registered as {key!r} is named {partner.name!r}")
 
+
+def _check_interface_keys(interfaces: list[Interface], sequence: Sequence) -> None:
+    """ModelError on a repeated interface key or a sequence condition on an unknown one."""
     keys = [itf.key for itf in interfaces]
     repeated = sorted({k for k in keys if keys.count(k) > 1})
     if repeated:
@@ -424,36 +825,55 @@ def _layout(
         raise ModelError(
             f"coupling: the sequence has conditions on unknown interface(s) {_quoted(unknown)}"
         )
-    position = {name: i for i, name in enumerate(sequence.solve_order)}
-    slots: list[_Slot] = []
-    by_partner: dict[str, list[_Slot]] = {name: [] for name in sequence.order}
-    start = 0
-    for itf in interfaces:
-        for side in itf.sides:
-            if side not in partners:
-                raise ModelError(
-                    f"coupling: interface {itf.key!r} names an unknown subdomain {side!r}"
-                )
-        kinds = {side: sequence.kinds.get((itf.key, side)) for side in itf.sides}
-        if sorted(map(str, kinds.values())) != [DIRICHLET, NEUMANN]:
-            raise ModelError(
-                f"coupling: interface {itf.key!r} needs one Dirichlet and one Neumann side in "
-                f"the solving sequence, got {kinds}"
-            )
-        d = itf.a if kinds[itf.a] == DIRICHLET else itf.b
-        n = itf.other(d)
-        if position[d] > position[n]:
-            raise ModelError(
-                f"coupling: on interface {itf.key!r} the Neumann side {n!r} is solved before the "
-                f"Dirichlet side {d!r}; build the sequence with solving_sequence()"
-            )
-        count = _matched_nodes(partners, itf, node_tolerance)
-        slot = _Slot(itf.key, d, n, count, slice(start, start + 2 * count))
-        start += 2 * count
-        slots.append(slot)
-        by_partner[itf.a].append(slot)
-        by_partner[itf.b].append(slot)
-    return slots, by_partner
+
+
+def _sides(
+    partners: Mapping[str, Partner],
+    itf: Interface,
+    sequence: Sequence,
+    position: Mapping[str, int],
+) -> tuple[str, str]:
+    """The Dirichlet and the Neumann side of ``itf``.
+
+    Parameters
+    ----------
+    partners : mapping of str to Partner
+        The partners.
+    itf : Interface
+        The interface.
+    sequence : Sequence
+        The solving sequence.
+    position : mapping of str to int
+        Each subdomain's place in the solve order.
+
+    Returns
+    -------
+    dirichlet, neumann : str
+        The two sides.
+
+    Raises
+    ------
+    ModelError
+        If a side is unknown, the sides do not get one condition of each kind, or the
+        Neumann side is solved before the Dirichlet side.
+    """
+    for side in itf.sides:
+        if side not in partners:
+            raise ModelError(f"coupling: interface {itf.key!r} names an unknown subdomain {side!r}")
+    kinds = {side: sequence.kinds.get((itf.key, side)) for side in itf.sides}
+    if sorted(map(str, kinds.values())) != sorted([DIRICHLET, NEUMANN]):
+        raise ModelError(
+            f"coupling: interface {itf.key!r} needs one Dirichlet and one Neumann side in "
+            f"the solving sequence, got {kinds}"
+        )
+    d = itf.a if kinds[itf.a] == DIRICHLET else itf.b
+    n = itf.other(d)
+    if position[d] > position[n]:
+        raise ModelError(
+            f"coupling: on interface {itf.key!r} the Neumann side {n!r} is solved before the "
+            f"Dirichlet side {d!r}; build the sequence with solving_sequence()"
+        )
+    return d, n
 
 
 def _matched_nodes(partners: Mapping[str, Partner], itf: Interface, tolerance: float) -> int:
@@ -485,6 +905,13 @@ def _matched_nodes(partners: Mapping[str, Partner], itf: Interface, tolerance: f
 
 
 def _initial(slots: list[_Slot], initial: Mapping[str, np.ndarray] | None) -> np.ndarray:
+    """The first iterate ``x``: zero (paper) except on the interfaces ``initial`` gives.
+
+    Raises
+    ------
+    ModelError
+        On an unknown interface key or an array of the wrong shape.
+    """
     x = np.zeros(slots[-1].block.stop if slots else 0)
     if not initial:
         return x
@@ -538,6 +965,7 @@ def _same(conditions: dict[str, Condition], before: dict[str, Condition] | None)
 
 
 def _jsonable(value):
+    """``value`` with numpy arrays and scalars as lists and Python numbers, keys as str."""
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
@@ -550,4 +978,5 @@ def _jsonable(value):
 
 
 def _quoted(names: Iterable[str]) -> str:
+    """``names`` as a comma-separated list of reprs, for messages."""
     return ", ".join(repr(n) for n in names)

@@ -23,8 +23,15 @@ from ..errors import ModelError
 
 __all__ = ["DIRICHLET", "NEUMANN", "Condition", "State", "Interface", "Partner"]
 
+Kind = Literal["dirichlet", "neumann"]
+"""The type of a condition kind: :data:`DIRICHLET` or :data:`NEUMANN`."""
+
 DIRICHLET: Literal["dirichlet"] = "dirichlet"
+"""Condition kind: prescribed interface displacements."""
+
 NEUMANN: Literal["neumann"] = "neumann"
+"""Condition kind: prescribed interface nodal forces."""
+
 _KINDS = (DIRICHLET, NEUMANN)
 
 
@@ -42,19 +49,22 @@ class Condition:
 
     Attributes
     ----------
-    kind : {"dirichlet", "neumann"}
-        ``"dirichlet"``: prescribed displacements; ``"neumann"``: prescribed nodal forces.
+    kind : {DIRICHLET, NEUMANN}
+        :data:`DIRICHLET`: prescribed displacements; :data:`NEUMANN`: prescribed nodal
+        forces.
     values : ndarray, shape [n, 2]
         Nodal displacements [m] (Dirichlet) or nodal forces per unit thickness [N/m] exerted
         on the partner (Neumann), one row per interface node.
     """
 
-    kind: Literal["dirichlet", "neumann"]
+    kind: Kind
     values: np.ndarray
 
     def __post_init__(self) -> None:
         if self.kind not in _KINDS:
-            raise ModelError(f"condition kind {self.kind!r} is not one of 'dirichlet', 'neumann'")
+            raise ModelError(
+                f"condition kind {self.kind!r} is not one of {DIRICHLET!r}, {NEUMANN!r}"
+            )
         object.__setattr__(self, "values", as_nodal(self.values, f"{self.kind} condition"))
 
 
@@ -155,7 +165,7 @@ class Partner(Protocol):
         ----------
         conditions : dict of str to Condition
             One entry per interface of this subdomain: prescribed displacements
-            (``"dirichlet"``) or nodal forces exerted on it (``"neumann"``), ``[n, 2]``.
+            (:data:`DIRICHLET`) or nodal forces exerted on it (:data:`NEUMANN`), ``[n, 2]``.
 
         Returns
         -------

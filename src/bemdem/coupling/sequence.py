@@ -45,8 +45,9 @@ class Sequence:
     solve_order : list of str
         ``order`` reversed: the order in which the subdomains are solved in an iteration.
     kinds : dict of (str, str) to str
-        ``kinds[(interface key, subdomain name)]`` is ``"dirichlet"`` or ``"neumann"``:
-        the kind of condition that subdomain receives on that interface.
+        ``kinds[(interface key, subdomain name)]`` is :data:`~.protocol.DIRICHLET` or
+        :data:`~.protocol.NEUMANN`: the kind of condition that subdomain receives on that
+        interface.
     """
 
     order: list[str]
