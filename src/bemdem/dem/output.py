@@ -17,39 +17,106 @@ def _xyz(p):
     return np.column_stack([p, np.zeros(len(p))])
 
 
-def write_particles_vtk(path: Path, sim: Simulation) -> Path:
-    """Discs as VTK vertices with displacement, velocity, rotation, angular velocity and
-    radius (use ParaView's Glyph filter with ``radius`` for discs)."""
+def _flag(name: str, value, n: int) -> np.ndarray:
+    """A boolean flag of the discs as int8 (0/1), checked for length."""
+    a = np.asarray(value, bool).ravel()
+    if a.shape != (n,):
+        raise ValueError(f"flag '{name}' has {a.size} values for {n} discs")
+    return a.astype(np.int8)
+
+
+def write_particles_vtk(path: Path, sim: Simulation, *, area: float | np.ndarray | None = None,
+                        bond_weight: np.ndarray | None = None,
+                        tied: np.ndarray | None = None, anchor: np.ndarray | None = None,
+                        wall: np.ndarray | None = None,
+                        excavated: np.ndarray | None = None) -> Path:
+    """Discs as VTK vertices with their state, stress and flags (point data).
+
+    Use ParaView's Glyph filter (sphere or 2D disc, scale array ``radius``, factor 2) to
+    draw the discs.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.vtu`` file to write.
+    sim : Simulation
+        The assembly.
+    area : float or ndarray of shape (n,), optional
+        Area each disc stands for, m^2, for its stress (see
+        :func:`bemdem.dem.measure.disc_stress`; default ``pi r^2 / packing fraction``).
+    bond_weight : ndarray, shape (nb,), optional
+        Bridging weights of the bonds (their forces are divided by it for the stress).
+    tied, anchor, wall, excavated : ndarray of bool, shape (n,), optional
+        Flags of the discs (tied to a FEM zone, anchor of a coupling, touching or forming
+        a wall, removed by an excavation), each written as an int8 (0/1) array of that
+        name when given.
+
+    Returns
+    -------
+    Path
+        ``path``.  Point data: ``displacement`` and ``velocity`` (3 components, m and
+        m/s), ``rotation`` (rad), ``angular_velocity`` (rad/s), ``radius`` (m),
+        ``unbalanced_force`` (magnitude, N), ``stress`` (9 components, the per-disc
+        Love-Weber stress, Pa), ``stress_principal_max``, ``stress_principal_min`` (Pa)
+        and the flags given.
+    """
+    from bemdem.dem.measure import disc_stress
+    from bemdem.output.vtk import stress_point_data
+
     d = sim.discs
-    m = meshio.Mesh(
-        _xyz(d.positions), [("vertex", np.arange(d.n)[:, None])],
-        point_data={"displacement": _xyz(d.u), "velocity": _xyz(d.v), "rotation": d.theta,
-                    "angular_velocity": d.omega, "radius": d.radius,
-                    "unbalanced_force": sim.fres},
-    )
+    data = {"displacement": _xyz(d.u), "velocity": _xyz(d.v), "rotation": d.theta,
+            "angular_velocity": d.omega, "radius": d.radius,
+            "unbalanced_force": sim.fres,
+            **stress_point_data(disc_stress(sim, area, bond_weight))}
+    for name, value in (("tied", tied), ("anchor", anchor), ("wall", wall),
+                        ("excavated", excavated)):
+        if value is not None:
+            data[name] = _flag(name, value, d.n)
+    m = meshio.Mesh(_xyz(d.positions), [("vertex", np.arange(d.n)[:, None])],
+                    point_data=data)
     meshio.write(Path(path), m)
     return Path(path)
 
 
 def write_bonds_vtk(path: Path, sim: Simulation) -> Path:
-    """The bond network as VTK lines with per-bond ``state`` (0 intact, 1 broken in
-    tension, 2 broken in shear), normal and tangential force and break time."""
+    """The bond network as VTK lines between the disc centres (cell data).
+
+    Parameters
+    ----------
+    path : Path
+        The ``.vtu`` file to write.
+    sim : Simulation
+        The assembly.
+
+    Returns
+    -------
+    Path
+        ``path``.  Cell data: ``state`` (0 intact, 1 broken in tension, 2 broken in
+        shear), ``normal_force`` (N, tension positive), ``tangential_force`` (N) and
+        ``break_time`` (s; -1 for an intact bond).
+    """
     d, b = sim.discs, sim.bonds
     x = d.positions
     nrm = x[b.j] - x[b.i]
-    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
-    fn = np.sum(sim._bf * nrm, axis=1)
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1), 1e-300)[:, None]
+    fn = np.sum(sim.bond_forces * nrm, axis=1)
+    tb = np.asarray(b.t_break, float)
+    tb = np.where(np.isfinite(tb) & (np.asarray(b.state) != 0), tb, -1.0)
     m = meshio.Mesh(
         _xyz(x), [("line", np.column_stack([b.i, b.j]))],
         cell_data={"state": [b.state.astype(np.int32)], "normal_force": [fn],
-                   "tangential_force": [b.ft.copy()], "break_time": [b.t_break.copy()]},
+                   "tangential_force": [np.asarray(b.ft, float).copy()],
+                   "break_time": [tb]},
     )
     meshio.write(Path(path), m)
     return Path(path)
 
 
 def plot_damage(path: Path, sim: Simulation, title: str = "damage") -> Path:
-    """Intact bonds in grey, broken ones coloured by mode (tension, shear)."""
+    """Intact bonds in grey, broken ones coloured by mode (tension, shear).
+
+    The legend stands outside the axes, right of the assembly.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -71,8 +138,7 @@ def plot_damage(path: Path, sim: Simulation, title: str = "damage") -> Path:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(f"{title}: t = {sim.time:.4g} s")
-    ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return Path(path)

@@ -34,7 +34,7 @@ _MODES = {1: ("tension", "Reds"), 2: ("shear", "Blues")}
 def _save(fig, path: Path, dpi: int = 120) -> Path:
     """Lay out, write the PNG and close the figure."""
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return Path(path)
 
@@ -129,7 +129,7 @@ def _ground_reaction(path: Path, summary: dict, title: str) -> Path:
     ax.set_ylabel("support left, fraction of the in-situ stress")
     ax.set_title(f"{title}: ground reaction curve")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="best")
     return _save(fig, path)
 
 
@@ -262,7 +262,7 @@ def _radial(path: Path, setup, summary: dict, title: str) -> Path:
             top.tick_params(length=3, color="0.4")
         ax.set_xlabel("r / a")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
+        ax.legend(fontsize=8, loc="best")
     au.set_ylabel("u_r (mm), negative inward")
     au.set_title("radial displacement along radial lines")
     asg.set_ylabel("sigma_tt (MPa), compression negative")
@@ -285,12 +285,13 @@ def _break_stages(t_break: np.ndarray, stages: list) -> np.ndarray | None:
 
 
 def _damage(path: Path, setup, summary: dict, title: str) -> Path:
-    """Discs, the opening and the broken bonds by mode and stage."""
+    """Discs, the opening and the broken bonds by mode and stage (legend right of the
+    axes, off the discs)."""
     x, _, r = _discs(setup)
     b = setup.sim.bonds
     state = np.asarray(b.state)
     broken = np.flatnonzero(state != 0)
-    fig, ax = plt.subplots(figsize=(7.5, 7))
+    fig, ax = plt.subplots(figsize=(9.5, 7))
     _disc_collection(ax, x, r, facecolors=(0.9, 0.9, 0.9, 1.0), edgecolors="0.65",
                      linewidths=0.2)
     _draw_opening(ax, setup)
@@ -332,8 +333,8 @@ def _damage(path: Path, setup, summary: dict, title: str) -> Path:
         head = f"{nt} in tension, {ns} in shear"
         if len(present) > 1:
             note += "; later stages darker"
-        ax.legend(fontsize=7, loc="upper right", title="broken bonds", title_fontsize=8,
-                  framealpha=0.9)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                  borderaxespad=0.0, title="broken bonds", title_fontsize=8)
     else:
         head = "no bond broken"
         note = ""
