@@ -28,9 +28,9 @@ import time
 
 import numba
 
-from bemdem.demfem_run import run_demfem
 from bemdem.model import load_model
 from bemdem.model.build_demfem import build_demfem
+from bemdem.runner.single import run_demfem
 
 
 def setup_for(radius: float):

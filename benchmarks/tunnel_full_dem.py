@@ -40,7 +40,7 @@ solution.  Two ways to model the rock mass around the opening are timed:
 
 ``coupled``
     The coupled model itself (infinite BEM, FEM overlap, the DEM annulus to 2.2 a), built
-    and run in process with :func:`bemdem.staged_run.run_stages`, its support released in
+    and run in process with :func:`bemdem.runner.staged.run_stages`, its support released in
     the model's stages.  The model is the built-in ``tunnel`` example when there is one,
     else the copy below (``--model`` picks another file); everything the boxes need
     (material, stress, radius, lattice origin, opening, damping, tolerance) is read from it.
@@ -58,7 +58,8 @@ seconds : wall time of the whole build and solve (packing, bonding, pre-strain, 
     default of one thread per core, a busy core makes the parallel kernels far slower
     (16 times for the fixed 5a box beside one other busy process): on a shared machine
     use ``--threads 1``
-wall_error : ``max |u_r - u_K| / max |u_K|`` over the wall discs (:func:`bemdem.tunnel.wall_error`)
+wall_error : ``max |u_r - u_K| / max |u_K|`` over the wall discs
+    (:func:`bemdem.runner.opening.wall_error`)
 crown_err, springline_err : relative error of the mean ``u_r`` of the wall discs within 8
     degrees of the crown and invert (90, 270), and of the two springlines (0, 180),
     against Kirsch's mean at the same discs.  The springline value is small (K0 = 0.5), so
@@ -106,7 +107,7 @@ try:
 except ImportError:  # older bemdem: the discs are cut at the opening's boundary
     wall_offset = None
 from bemdem.model.load import load_model
-from bemdem.tunnel import kirsch_wall, points_at_angles, wall_displacements, wall_error
+from bemdem.runner.opening import kirsch_wall, points_at_angles, wall_displacements, wall_error
 
 #: the coupled model, used when there is no built-in ``tunnel`` example
 TUNNEL_YAML = """\
@@ -303,16 +304,17 @@ def box(size: float, p: dict, fixed: bool = False, ratio: float | None = None,
 
 def coupled(model, p: dict, out_dir: Path, label: str = "coupled") -> dict:
     """Build and run the coupled model in process (as ``bemdem run`` does)."""
-    from bemdem.coupled_run import build_partners, interface_divisions
     from bemdem.model.build import build_dems, build_regions
-    from bemdem.staged_run import run_stages
+    from bemdem.runner.build import interface_divisions
+    from bemdem.runner.coupled import build_partners
+    from bemdem.runner.staged import StageLoop, run_stages
 
     t0 = time.perf_counter()
     regions = build_regions(model)
     dems = build_dems(model, interface_divisions(model, regions))
     setup = dems[p["name"]]
     partners, ifaces = build_partners(model, regions, dems)
-    res = run_stages(model, p["name"], setup, partners, ifaces, out_dir)
+    res = run_stages(StageLoop(model, p["name"], setup, partners, ifaces))
     seconds = time.perf_counter() - t0
     d, n = setup.system.sim.discs, setup.n_real
     steps = int(res["install"]["steps"]) + sum(int(s["steps"]) for s in res["stages"])

@@ -1,22 +1,63 @@
 """bemdem: iterative BEM-DEM coupling for geotechnical simulation in 2D.
 
 The far-field rock is a boundary element region (finite or infinite, with in-situ
-stress); the near field will be bonded discrete elements under an overlapping explicit
-FEM zone; the subdomains exchange nodal displacements and forces on their interfaces
+stress); the near field is bonded discrete elements under an overlapping explicit FEM
+zone; the subdomains exchange nodal displacements and forces on their interfaces
 (Malinowski, Karlis, Beer & Rojek, "Iterative coupling of boundary and discrete element
 methods using an overlapping FEM zone").
+
+The Python API::
+
+    import bemdem
+
+    model = bemdem.load_model("tunnel", {"insitu_stress.syy": -2.0e7})
+    result = bemdem.run(model)            # nothing written; out="folder" writes it all
+    result.summary["validation"]          # the summary.json dict
+    result.probes                         # a pandas DataFrame (probes.csv)
+    result.subdomains["rock"]["u"]        # numpy arrays per subdomain
+    u, stress = result.evaluate([[3.0, 0.0]])
+
+``load_model``, ``Model``, ``run``, ``Result``, ``StopRun`` and ``events`` are loaded on
+first use, so that ``import bemdem`` (and the command line's ``--help``) stays quick.
 """
 
 import os as _os
 
 import numba as _numba
 
-# Prefer OpenMP for numba's parallel kernels: the TBB layer, where installed, was measured
-# here to slow down steadily over thousands of short parallel calls (17 us growing past
-# 600 us per call), which explicit time stepping makes (see docs/architecture.md).
+# Prefer OpenMP for numba's parallel kernels: the TBB layer, where installed, slows down
+# steadily over thousands of short parallel calls, which explicit time stepping makes
+# (docs/architecture.md, "The DEM").
 if "NUMBA_THREADING_LAYER" not in _os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in (
     _os.environ
 ):
     _numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 __version__ = "0.1.0"
+
+__all__ = ["load_model", "Model", "run", "Result", "StopRun", "events", "__version__"]
+
+_LAZY = {
+    "load_model": ("bemdem.model.load", "load_model"),
+    "Model": ("bemdem.model.schema", "Model"),
+    "run": ("bemdem.runner.pipeline", "run"),
+    "Result": ("bemdem.runner.result", "Result"),
+    "StopRun": ("bemdem.runner.events", "StopRun"),
+    "events": ("bemdem.runner.events", None),
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        mod = importlib.import_module(module)
+        value = mod if attr is None else getattr(mod, attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'bemdem' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

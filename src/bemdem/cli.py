@@ -1,4 +1,5 @@
-"""Command line: ``bemdem run | check | examples | show``.
+"""Command line: ``bemdem run | check | calibrate | examples | show``, a thin wrapper of
+the Python API (:func:`bemdem.run`, :func:`bemdem.load_model`).
 
 Errors that are the user's (:class:`bemdem.errors.BemdemError`) are printed in red on
 stderr without a traceback and exit with code 2; anything else is an internal error
@@ -9,7 +10,6 @@ converge within ``max_iterations`` writes its results and exits with code 3.
 from __future__ import annotations
 
 import functools
-import importlib
 import os
 import traceback
 from collections.abc import Callable
@@ -32,7 +32,8 @@ EXIT_USER_ERROR = 2
 
 app = typer.Typer(
     name="bemdem",
-    help="2D geotechnical simulation: boundary elements (discrete elements to come).",
+    help="2D geotechnical simulation: boundary elements for the far field, bonded discrete "
+    "elements near the opening, coupled through an overlapping FEM zone.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
@@ -89,14 +90,16 @@ def _root(
         ),
     ] = False,
 ) -> None:
-    """2D geotechnical simulation: boundary elements (discrete elements to come)."""
+    """2D geotechnical simulation: boundary elements for the far field, bonded discrete
+    elements near the opening, coupled through an overlapping FEM zone."""
 
 
 ModelArg = Annotated[
     str | None,
     typer.Argument(
         metavar="MODEL",
-        help="Model YAML file or built-in example name (default: the kirsch example).",
+        help="Model YAML file or built-in example name (default: the compression example, "
+        "the paper's compression test).",
         show_default=False,
     ),
 ]
@@ -145,7 +148,7 @@ def run(
     from bemdem.model.load import load_model
 
     if resume is not None:
-        from bemdem.staged_run import saved_model
+        from bemdem.runner.state import saved_model
 
         if out_dir is not None and Path(out_dir) != Path(resume):
             raise BemdemError("--resume DIR writes into DIR; leave out --out or give the same")
@@ -159,53 +162,10 @@ def run(
         target = out_dir if out_dir is not None else Path("bemdem-out") / m.name
     from bemdem.runner import run_model
 
-    extra = {"resume": True} if resume is not None else {}
-    summary = run_model(m, out_dir=target, quiet=quiet, **extra)
-    if not isinstance(summary, dict):
-        summary = {}
+    summary = run_model(m, out_dir=target, quiet=quiet, resume=resume is not None)
     status = summary.get("status", "ok")
     if not quiet:
-        out.print(Text(f"outputs in {target}"), soft_wrap=True)
-        table = Table(title=f"summary of {m.name}", show_header=True)
-        table.add_column("key")
-        table.add_column("value")
-        for key, value in summary.items():
-            if _scalar(value):
-                table.add_row(Text(str(key)), Text("null" if value is None else str(value)))
-        out.print(table)
-        validation = summary.get("validation")
-        if isinstance(validation, dict) and validation.get("kind") == "uniaxial":
-            out.print(Text(f"against the uniaxial solution: mean relative error of u_y "
-                           f"{validation['mean_relative_error']:.3g}, max "
-                           f"{validation['max_relative_error']:.3g} "
-                           f"({validation['points']} probes)"))
-        elif isinstance(validation, dict):
-            vt = Table(title=f"against the {validation.get('kind', 'reference')} solution "
-                       "(max error / max analytic value)")
-            vt.add_column("sample")
-            for col in ("u_r", "sigma_tt", "sigma_rr"):
-                vt.add_column(col)
-            for sample, errs in validation.items():
-                if isinstance(errs, dict) and any(
-                        f"{c}_max_rel_error" in errs for c in ("u_r", "sigma_tt", "sigma_rr")):
-                    vt.add_row(Text(sample), *(Text(f"{errs[f'{c}_max_rel_error']:.2e}")
-                                               if f"{c}_max_rel_error" in errs else Text("-")
-                                               for c in ("u_r", "sigma_tt", "sigma_rr")))
-            out.print(vt)
-        exc = summary.get("excavation")
-        if isinstance(exc, dict) and exc.get("stages"):
-            st = Table(title="excavation: wall u_r (mm) and bonds broken so far")
-            for col in ("stage", "support", "its", "crown", "spring", "invert", "tens.",
-                        "shear"):
-                st.add_column(col)
-            for rec in exc["stages"]:
-                w, b = rec.get("wall", {}), rec.get("bonds", {})
-                st.add_row(*(Text(str(v)) for v in (
-                    rec["stage"], f"{rec['support']:g}", rec.get("iterations"),
-                    *(f"{1e3 * w.get(p, float('nan')):.3f}"
-                      for p in ("crown", "springline_right", "invert")),
-                    b.get("broken_tension"), b.get("broken_shear"))))
-            out.print(st)
+        _print_summary(summary, target, m.name)
     if status == "failed":
         _error(f"run failed: {summary.get('message', 'no message')}")
         raise typer.Exit(EXIT_FAILED)
@@ -213,6 +173,51 @@ def run(
         _error(f"the coupling did not converge in {summary.get('iterations')} iterations; "
                "results so far are written")
         raise typer.Exit(EXIT_NOT_CONVERGED)
+
+
+def _print_summary(summary: dict, target: Path, name: str) -> None:
+    """The run's scalars, its validation and an excavation's stages as tables."""
+    out.print(Text(f"outputs in {target}"), soft_wrap=True)
+    table = Table(title=f"summary of {name}", show_header=True)
+    table.add_column("key")
+    table.add_column("value")
+    for key, value in summary.items():
+        if _scalar(value):
+            table.add_row(Text(str(key)), Text("null" if value is None else str(value)))
+    out.print(table)
+    validation = summary.get("validation")
+    if isinstance(validation, dict) and validation.get("kind") == "uniaxial":
+        out.print(Text(f"against the uniaxial solution: mean relative error of u_y "
+                       f"{validation['mean_relative_error']:.3g}, max "
+                       f"{validation['max_relative_error']:.3g} "
+                       f"({validation['points']} probes)"))
+    elif isinstance(validation, dict):
+        vt = Table(title=f"against the {validation.get('kind', 'reference')} solution "
+                   "(max error / max analytic value)")
+        vt.add_column("sample")
+        for col in ("u_r", "sigma_tt", "sigma_rr"):
+            vt.add_column(col)
+        for sample, errs in validation.items():
+            if isinstance(errs, dict) and any(
+                    f"{c}_max_rel_error" in errs for c in ("u_r", "sigma_tt", "sigma_rr")):
+                vt.add_row(Text(sample), *(Text(f"{errs[f'{c}_max_rel_error']:.2e}")
+                                           if f"{c}_max_rel_error" in errs else Text("-")
+                                           for c in ("u_r", "sigma_tt", "sigma_rr")))
+        out.print(vt)
+    exc = summary.get("excavation")
+    if isinstance(exc, dict) and exc.get("stages"):
+        st = Table(title="excavation: wall u_r (mm) and bonds broken so far")
+        for col in ("stage", "support", "its", "crown", "spring", "invert", "tens.",
+                    "shear"):
+            st.add_column(col)
+        for rec in exc["stages"]:
+            w, b = rec.get("wall", {}), rec.get("bonds", {})
+            st.add_row(*(Text(str(v)) for v in (
+                rec["stage"], f"{rec['support']:g}", rec.get("iterations"),
+                *(f"{1e3 * w.get(p, float('nan')):.3f}"
+                  for p in ("crown", "springline_right", "invert")),
+                b.get("broken_tension"), b.get("broken_shear"))))
+        out.print(st)
 
 
 @app.command()
@@ -225,12 +230,10 @@ def check(
 ) -> None:
     """Validate a model without running it."""
     from bemdem.model.load import load_model
-
     m = load_model(model, set_ or ())
-    notes: list[str] = []
-    check_model = _optional_check_model()
-    if check_model is not None:
-        notes = list(check_model(m) or [])
+    from bemdem.runner.build import check_model
+
+    notes = check_model(m)
     for note in notes:
         out.print(Text(f"note: {note}"), soft_wrap=True)
     n_cond = sum(len(getattr(s, "conditions", [])) for s in m.subdomains.values())
@@ -242,19 +245,6 @@ def check(
         ),
         soft_wrap=True,
     )
-
-
-def _optional_check_model() -> Callable[[Any], Any] | None:
-    """``bemdem.model.build.check_model`` if that module and function exist."""
-    name = "bemdem.model.build"
-    try:
-        module = importlib.import_module(name)
-    except ModuleNotFoundError as exc:
-        if exc.name == name:
-            return None
-        raise
-    func = getattr(module, "check_model", None)
-    return func if callable(func) else None
 
 
 @app.command()

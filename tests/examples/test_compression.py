@@ -222,17 +222,17 @@ def test_compression_holds_for_other_plates_loads_and_discs(tmp_path, a, h, E, p
 def test_a_failing_solve_keeps_what_was_computed(tmp_path, monkeypatch):
     """A DEM/FEM solve that fails (divergence) in the second iteration stops the run with a
     message; summary.json keeps the coupling history and the discs' state is written."""
-    from bemdem.demfem.region import DemFemRegion
+    from bemdem.demfem.partner import DemFemPartner
     from bemdem.errors import SolverError
 
-    solve = DemFemRegion.solve
+    solve = DemFemPartner.solve
 
     def failing(self, conditions):
         if self.solves == 1:
             raise SolverError("DEM diverged (injected)")
         return solve(self, conditions)
 
-    monkeypatch.setattr(DemFemRegion, "solve", failing)
+    monkeypatch.setattr(DemFemPartner, "solve", failing)
     r, s, out = _run(tmp_path)
     assert r.exit_code == 1, r.output
     assert s["status"] == "failed" and "injected" in s["message"]

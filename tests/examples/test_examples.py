@@ -140,22 +140,22 @@ def test_example_vtk(runs, name):
         mesh = meshio.read(run.out / boundary)
         n = len(mesh.points)
         assert n == info["traction_nodes"]
-        for key in ("u", "traction"):
+        for key in ("displacement", "traction"):
             assert key in mesh.point_data, key
             data = np.asarray(mesh.point_data[key])
             assert data.shape[0] == n
             assert np.all(np.isfinite(data))
-        assert np.max(np.abs(mesh.point_data["u"])) > 0
+        assert np.max(np.abs(mesh.point_data["displacement"])) > 0
 
         field = f"{sub}_field.vtu"
         assert field in summary["files"]
         mesh = meshio.read(run.out / field)
         n = len(mesh.points)
         assert n >= 100
-        for key in ("u", "stress"):
+        for key in ("displacement", "stress"):
             assert key in mesh.point_data, key
             assert np.asarray(mesh.point_data[key]).shape[0] == n
-        assert np.all(np.isfinite(mesh.point_data["u"]))
+        assert np.all(np.isfinite(mesh.point_data["displacement"]))
 
 
 @pytest.mark.parametrize("name", ["plate", "horseshoe"])

@@ -144,7 +144,7 @@ def test_condensed_mode_matches_iterative(tmp_path):
 def test_resume_continues_from_the_last_stage(tmp_path, monkeypatch):
     """Interrupted (Ctrl-C) after its third stage was saved, the run resumed with
     ``--resume DIR`` ends where the uninterrupted run does."""
-    import bemdem.tunnel_run as tr
+    import bemdem.runner.excavation as tr
     from bemdem.model.load import load_model
     from bemdem.runner import run_model
 

@@ -68,7 +68,7 @@ def fake_runner(monkeypatch):
     module = types.ModuleType("bemdem.runner")
     module.summary = {"status": "ok", "elements": 40, "max_displacement": 1.5e-3}
 
-    def run_model(model, out_dir, quiet):
+    def run_model(model, out_dir, quiet, resume=False):
         calls.append({"model": model, "out_dir": out_dir, "quiet": quiet})
         return dict(module.summary)
 
@@ -200,7 +200,7 @@ def test_run_failed_status_exit_1(cli, model_file, fake_runner):
 
 
 def test_run_bemdem_error_from_runner_exit_2(cli, model_file, fake_runner):
-    def boom(model, out_dir, quiet):
+    def boom(model, out_dir, quiet, resume=False):
         raise GeometryError("subdomains.s.boundary.0: polygon intersects itself")
 
     fake_runner.run_model = boom
@@ -211,7 +211,7 @@ def test_run_bemdem_error_from_runner_exit_2(cli, model_file, fake_runner):
 
 
 def test_internal_error_exit_1(cli, model_file, fake_runner, monkeypatch):
-    def boom(model, out_dir, quiet):
+    def boom(model, out_dir, quiet, resume=False):
         raise ZeroDivisionError("division by zero")
 
     fake_runner.run_model = boom
@@ -223,7 +223,7 @@ def test_internal_error_exit_1(cli, model_file, fake_runner, monkeypatch):
 
 
 def test_internal_error_traceback_with_debug(cli, model_file, fake_runner):
-    def boom(model, out_dir, quiet):
+    def boom(model, out_dir, quiet, resume=False):
         raise ZeroDivisionError("division by zero")
 
     fake_runner.run_model = boom
@@ -235,52 +235,43 @@ def test_internal_error_traceback_with_debug(cli, model_file, fake_runner):
 # --------------------------------------------------------------------------- check
 
 
-def test_check_ok_without_builder(cli, model_file, monkeypatch):
-    monkeypatch.setitem(sys.modules, "bemdem.model.build", None)  # import fails: skipped
+def test_check_ok_with_the_real_builder(cli, model_file):
     result = cli.invoke(app, ["check", str(model_file)])
     assert result.exit_code == 0, result.output
     assert "ok" in result.stdout and "cli-plate" in result.stdout
 
 
 def test_check_runs_check_model_notes(cli, model_file, monkeypatch):
-    module = types.ModuleType("bemdem.model.build")
+    module = types.ModuleType("bemdem.runner.build")
     module.check_model = lambda model: [f"{model.name}: 4 edges", "size chosen: 0.1 m"]
-    monkeypatch.setitem(sys.modules, "bemdem.model.build", module)
+    monkeypatch.setitem(sys.modules, "bemdem.runner.build", module)
     result = cli.invoke(app, ["check", str(model_file)])
     assert result.exit_code == 0, result.output
     assert "cli-plate: 4 edges" in result.stdout and "size chosen: 0.1 m" in result.stdout
     assert "2 note(s)" in result.stdout
 
 
-def test_check_builder_without_check_model(cli, model_file, monkeypatch):
-    monkeypatch.setitem(sys.modules, "bemdem.model.build", types.ModuleType("bemdem.model.build"))
-    result = cli.invoke(app, ["check", str(model_file)])
-    assert result.exit_code == 0, result.output
-
-
 def test_check_builder_error_exit_2(cli, model_file, monkeypatch):
-    module = types.ModuleType("bemdem.model.build")
+    module = types.ModuleType("bemdem.runner.build")
 
     def check_model(model):
         raise GeometryError("subdomains.s.boundary.0: curve is open")
 
     module.check_model = check_model
-    monkeypatch.setitem(sys.modules, "bemdem.model.build", module)
+    monkeypatch.setitem(sys.modules, "bemdem.runner.build", module)
     result = cli.invoke(app, ["check", str(model_file)])
     assert result.exit_code == 2
     assert "curve is open" in result.stderr
     no_traceback(result)
 
 
-def test_check_set_error(cli, model_file, monkeypatch):
-    monkeypatch.setitem(sys.modules, "bemdem.model.build", None)
+def test_check_set_error(cli, model_file):
     result = cli.invoke(app, ["check", str(model_file), "--set", "plane=plain"])
     assert result.exit_code == 2
     assert "plane: must be 'strain' or 'stress' (got 'plain')" in result.stderr
 
 
-def test_check_builtin_example(cli, examples_dir, monkeypatch):
-    monkeypatch.setitem(sys.modules, "bemdem.model.build", None)
+def test_check_builtin_example(cli, examples_dir):
     result = cli.invoke(app, ["check", "plate"])
     assert result.exit_code == 0, result.output
 

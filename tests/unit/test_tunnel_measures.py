@@ -11,8 +11,7 @@ from bemdem.analytic import (
 from bemdem.analytic._elastic import polar_to_cartesian_stress, polar_to_cartesian_vector
 from bemdem.dem.packing import Region2D
 from bemdem.demfem.insitu import boundary_distance
-from bemdem.tunnel import hoop_stress, kirsch_wall, wall_displacements
-from bemdem.tunnel_run import kirsch_circle_mean
+from bemdem.runner.opening import hoop_stress, kirsch_circle_mean, kirsch_wall, wall_displacements
 
 S0 = (-5e6, -1e7, 2e6)
 

@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from bemdem.bem.region import BemRegion, CondensedInterface
-from bemdem.coupling.protocol import Condition, State
+from bemdem.coupling.protocol import DIRICHLET, NEUMANN, Condition, State
 from bemdem.errors import SolverError
 
 __all__ = ["BemPartner"]
@@ -55,12 +55,12 @@ class BemPartner:
         t0 = time.perf_counter()
         nc = len(self.cond.nodes)
         kinds = {c.kind for c in conditions.values()}
-        if kinds <= {"dirichlet"}:
+        if kinds <= {DIRICHLET}:
             u = self._u.copy()
             for key, c in conditions.items():
                 u[self._rows[key]] = c.values
             F = self.cond.forces(u)
-        elif kinds <= {"neumann"}:
+        elif kinds <= {NEUMANN}:
             F = np.zeros((nc, 2))
             for key, c in conditions.items():
                 F[self._rows[key]] = c.values
@@ -83,7 +83,7 @@ class BemPartner:
         F = np.zeros((nc, 2))
         for key, c in conditions.items():
             r = self._rows[key]
-            if c.kind == "dirichlet":
+            if c.kind == DIRICHLET:
                 known_u[r] = True
                 u[r] = c.values
             else:
@@ -115,6 +115,27 @@ class BemPartner:
 
     def last_cost(self) -> dict:
         return dict(self._cost)
+
+    def interface_keys(self) -> list[str]:
+        """The keys of the interfaces the region is condensed onto."""
+        return list(self._rows)
+
+    def interface_rows(self, key: str) -> np.ndarray:
+        """Rows of interface ``key``'s nodes in the condensed ``F = F0 + K u``
+        (``cond.nodes``), in the order the interface lists them."""
+        return self._rows[key].copy()
+
+    def save_state(self) -> dict[str, np.ndarray]:
+        """What a restored partner needs: the last interface displacements [nc, 2]."""
+        return {"u": self._u.copy()}
+
+    def restore_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Put back a state from :meth:`save_state`."""
+        u = np.asarray(arrays["u"], float)
+        if u.shape != self._u.shape:
+            raise SolverError(f"region '{self.name}': saved interface state has shape "
+                              f"{u.shape}, expected {self._u.shape}")
+        self._u = u.copy()
 
     def solution(self):
         """The full boundary solution for the last interface displacements."""

@@ -17,15 +17,16 @@ from collections.abc import Callable
 
 import numpy as np
 
-from bemdem.coupling.protocol import Condition, State
+from bemdem.coupling.protocol import DIRICHLET, Condition, State
 from bemdem.dem.driver import SHORT_RAMP_STEPS, ramp_and_hold, run_to_equilibrium
+from bemdem.demfem.insitu import rebase
 from bemdem.demfem.system import DemFemSystem
 from bemdem.errors import ModelError
 
-__all__ = ["DemFemRegion"]
+__all__ = ["DemFemPartner"]
 
 
-class DemFemRegion:
+class DemFemPartner:
     """Coupling partner wrapping a :class:`DemFemSystem`.
 
     Parameters
@@ -96,7 +97,7 @@ class DemFemRegion:
             if c.values.shape != (len(ids), 2):
                 raise ModelError(f"subdomain '{self.name}', interface '{key}': expected "
                                  f"{len(ids)} x 2 values, got {c.values.shape}")
-            if c.kind == "dirichlet":
+            if c.kind == DIRICHLET:
                 fmask[ids] = True
                 ftarget[ids] = c.values - fem.u[ids]
             else:
@@ -120,8 +121,7 @@ class DemFemRegion:
         _, r_n = s.residuals(include_fixed=True)
         out = {}
         for key, ids in self.edges.items():
-            kind = conditions[key].kind if key in conditions else "neumann"
-            if kind == "dirichlet":
+            if key in conditions and conditions[key].kind == DIRICHLET:
                 f = -r_n[ids]  # the reaction: what the neighbour exerts on the subdomain
             else:
                 f = self._applied[key].copy()
@@ -133,3 +133,51 @@ class DemFemRegion:
 
     def last_cost(self) -> dict:
         return dict(self._cost)
+
+    def install(self, tolerance: float, max_steps: int,
+                progress: Callable[[dict], None] | None = None) -> dict:
+        """Relax the subdomain with its interface nodes held at zero displacement, then
+        make that state the reference (:func:`bemdem.demfem.insitu.rebase`): the in-situ
+        state of a staged excavation, installed rather than relaxed into.  Returns the
+        steps, seconds, final unbalanced ratio and the largest displacement the relaxation
+        made (m)."""
+        s = self.system
+        fem = s.fem
+        ids = self.interface_node_ids()
+        fix0, vp0 = fem.fix.copy(), fem.vpres.copy()
+        fem.fix[ids] = True
+        fem.vpres[ids] = 0.0
+        t0 = time.perf_counter()
+        steps0 = s.steps
+        try:
+            hist = run_to_equilibrium(s, float(tolerance), max_steps=max_steps,
+                                      progress=progress)
+        finally:
+            fem.fix[:], fem.vpres[:] = fix0, vp0
+        moved = rebase(s)
+        return {"steps": s.steps - steps0, "seconds": time.perf_counter() - t0,
+                "unbalanced_ratio": hist.rows[-1]["unbalanced_ratio"] if hist.rows else None,
+                "max_displacement": moved}
+
+    def interface_node_ids(self) -> np.ndarray:
+        """The FE node ids of every interface of the subdomain (sorted, unique)."""
+        return np.unique(np.concatenate(list(self.edges.values())))
+
+    def save_state(self) -> dict[str, np.ndarray]:
+        """Everything a restored partner needs to continue as this one: the system's state
+        (:meth:`DemFemSystem.save_state`), the interface loads applied so far and the number
+        of solves.  Flat keys, arrays only (for ``numpy.savez``)."""
+        out = {f"system.{k}": v for k, v in self.system.save_state().items()}
+        out["solves"] = np.array([self.solves])
+        for key, v in self._applied.items():
+            out[f"applied.{key}"] = v.copy()
+        return out
+
+    def restore_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Put back a state from :meth:`save_state` (into a partner built from the same
+        model)."""
+        self.system.restore_state({k[len("system."):]: v for k, v in arrays.items()
+                                   if k.startswith("system.")})
+        self.solves = int(np.asarray(arrays["solves"]).ravel()[0])
+        for key in self._applied:
+            self._applied[key] = np.asarray(arrays[f"applied.{key}"], float).copy()

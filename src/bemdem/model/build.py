@@ -8,17 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from bemdem.bem.interior import INSIDE, OUTSIDE, classify_points
 from bemdem.bem.mesh import CurveSpec, build_mesh
 from bemdem.bem.region import BemRegion, EdgeCondition
 from bemdem.elastic import Elastic
 from bemdem.errors import GeometryError, ModelError
 from bemdem.model.schema import BemSubdomain, CircleCurve, Model
 
-__all__ = [
-    "build_bem_region", "build_regions", "build_dems", "check_model", "locate_probes",
-    "require_supported",
-]
+__all__ = ["build_bem_region", "build_regions", "build_dems", "require_supported"]
 
 
 def _curve_spec(curve, label: str, divisions: dict | None = None) -> CurveSpec:
@@ -102,52 +98,6 @@ def build_dems(model: Model, divisions: dict | None = None) -> dict:
     return out
 
 
-def locate_probes(model: Model, regions: dict[str, BemRegion],
-                  dems: dict | None = None) -> list[tuple[str, np.ndarray]]:
-    """For every probe point, the region that contains it.
-
-    A point on the shared boundary of two regions belongs to the first; a point inside one
-    region and inside or on another is an error (the subdomains overlap).
-
-    Returns
-    -------
-    list of (region name or "", point [2]) in probe order
-
-    Raises
-    ------
-    ModelError
-        Naming each probe point that lies outside every region, or in overlapping ones.
-    """
-    out = []
-    bad = []
-    for k, probe in enumerate(model.output.probes):
-        pts = np.asarray(probe.points, float)
-        codes = {rname: classify_points(reg, pts) for rname, reg in regions.items()}
-        if dems:
-            from bemdem.model.build_dem import dem_contains
-
-            for dname, setup in dems.items():
-                if hasattr(setup, "classify"):
-                    codes[dname] = setup.classify(pts)
-                else:
-                    codes[dname] = np.where(dem_contains(setup, pts), INSIDE, OUTSIDE)
-        for j, p in enumerate(pts):
-            holders = [rn for rn, c in codes.items() if c[j] != OUTSIDE]
-            inside = [rn for rn in holders if codes[rn][j] == INSIDE]
-            key = f"output.probes.{k}.points.{j} {p.tolist()} ('{probe.name}')"
-            if not holders:
-                bad.append(key)
-            elif inside and len(holders) > 1:
-                raise ModelError(
-                    f"{key} lies in subdomains {', '.join(repr(h) for h in holders)}, which "
-                    "overlap there; subdomains must not overlap"
-                )
-            out.append((holders[0] if holders else "", p))
-    if bad:
-        raise ModelError("probe point(s) outside every region: " + "; ".join(bad[:10]))
-    return out
-
-
 def require_supported(regions: dict[str, BemRegion]) -> None:
     """Raise for a region solved alone that floats under its displacement conditions."""
     for name, reg in regions.items():
@@ -157,54 +107,3 @@ def require_supported(regions: dict[str, BemRegion]) -> None:
                 "rigid-body motion); add displacement conditions, e.g. {on: EDGE, "
                 "displacement: [0, 0]}"
             )
-
-
-def check_model(model: Model) -> list[str]:
-    """Validate what the schema cannot: geometry, probes, supports.  Returns notes."""
-    divisions = None
-    if model.interfaces:
-        from bemdem.coupled_run import interface_divisions, lattice_divisions
-
-        bem_div, div_notes = lattice_divisions(model)
-        regions = build_regions(model, bem_div)
-        divisions = interface_divisions(model, regions)
-    else:
-        regions = build_regions(model)
-    dems = build_dems(model, divisions)
-    notes = []
-    for name, reg in regions.items():
-        m = reg.mesh
-        notes.append(
-            f"subdomain '{name}': {m.n_elements} elements, {m.n_nodes} nodes, "
-            f"{m.n_tnodes} traction nodes ({'infinite' if reg.infinite else 'finite'} region)"
-        )
-        notes += [f"subdomain '{name}': {n}" for n in m.notes]
-    for name, setup in dems.items():
-        if hasattr(setup, "mesh"):
-            notes.append(f"subdomain '{name}': FEM zone of {len(setup.mesh.elements)} "
-                         f"{setup.mesh.kind} elements, {len(setup.system.tied)} discs tied")
-            ex = getattr(setup, "excavation", None)
-            if ex is not None:
-                notes.append(
-                    f"subdomain '{name}': excavation '{ex.name}': {ex.removed} discs removed "
-                    f"(cut {ex.offset:.3g} m inside the opening), {len(ex.wall)} wall discs "
-                    f"carry the support, released in stages {ex.stages}")
-        notes.append(
-            f"subdomain '{name}': {setup.sim.discs.n} discs, {setup.sim.bonds.n} bonds, "
-            f"dt = {setup.sim.dt:.3g} s (critical {setup.sim.dt_crit:.3g} s), "
-            f"kn = {setup.sim.law.kn:.4g} N/m, kt = {setup.sim.law.kt:.4g} N/m"
-        )
-    coupled = set()
-    if model.interfaces:
-        from bemdem.coupled_run import build_partners
-        from bemdem.coupling import solving_sequence_of
-
-        partners, ifaces = build_partners(model, regions, dems)
-        seq = solving_sequence_of(partners, ifaces)
-        coupled = set(partners)
-        notes.append(f"solving sequence {seq.order} (solved {seq.solve_order}); conditions: "
-                     + "; ".join(f"{k}: " + ", ".join(f"{n} {v}" for n, v in c.items())
-                                 for k, c in seq.to_dict()["conditions"].items()))
-    require_supported({n: r for n, r in regions.items() if n not in coupled})
-    locate_probes(model, regions, dems)
-    return notes

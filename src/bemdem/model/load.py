@@ -6,10 +6,11 @@ dotted key (``subdomains.rock.boundary.0.size``) at fault.
 
 from __future__ import annotations
 
+import copy
 import re
 import types
 import typing
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin
 
@@ -256,17 +257,35 @@ def _wrap_single_boundaries(data: dict[str, Any]) -> None:
                 sub["boundary"] = [sub["boundary"]]
 
 
-def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+def _override_items(overrides) -> list[tuple[str, list[str], Any]]:
+    """(label, key path, value) of each override: ``KEY=VALUE`` strings (VALUE parsed as
+    YAML) or a mapping of dotted keys to Python values."""
+    if isinstance(overrides, Mapping):
+        out = []
+        for key, value in overrides.items():
+            parts = str(key).split(".")
+            if not key or any(not p for p in parts):
+                raise ModelError(f"override {key!r}: bad key (dotted path like a.b.0.c)")
+            out.append((f"{key}={value!r}", parts, value))
+        return out
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    return [(item, *_parse_override(item)) for item in overrides]
+
+
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str] | Mapping[str, Any]
+                    ) -> dict[str, Any]:
     """Set values in a raw model mapping, in place.
 
     Parameters
     ----------
     data : dict
         Raw mapping as read from YAML.
-    overrides : sequence of str
-        ``KEY=VALUE`` items. KEY is a dotted path (list indices as integers, e.g.
-        ``subdomains.rock.boundary.0.size``); VALUE is parsed as YAML (numbers, null,
-        lists, mappings). Missing mapping keys along the path are created.
+    overrides : sequence of str, or mapping
+        ``KEY=VALUE`` items, or a mapping ``{KEY: value}``. KEY is a dotted path (list
+        indices as integers, e.g. ``subdomains.rock.boundary.0.size``); a string VALUE is
+        parsed as YAML (numbers, null, lists, mappings), a mapping's values are taken as
+        they are. Missing mapping keys along the path are created.
 
     Returns
     -------
@@ -278,10 +297,10 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
     ModelError
         No ``=``, a bad list index, or a path through a scalar; the message names the key.
     """
-    if overrides:
+    items = _override_items(overrides)
+    if items:
         _wrap_single_boundaries(data)
-    for item in overrides:
-        parts, value = _parse_override(item)
+    for item, parts, value in items:
         node: Any = data
         for depth, part in enumerate(parts):
             here = ".".join(parts[: depth + 1])
@@ -532,17 +551,18 @@ def validate_model(data: Any, where: str = "model") -> Model:
         raise ModelError(head + "\n" + body) from None
 
 
-def load_model(source: str | Path | None = None, overrides: Sequence[str] = ()) -> Model:
+def load_model(source: str | Path | Mapping | Model | None = None,
+               overrides: Sequence[str] | Mapping[str, Any] | None = ()) -> Model:
     """Read, override and validate a model.
 
     Parameters
     ----------
-    source : str, Path or None
-        A YAML file path, or the name of a built-in example; None means
-        :data:`DEFAULT_EXAMPLE`.
-    overrides : sequence of str
-        ``KEY=VALUE`` items applied to the raw mapping before validation
-        (see :func:`apply_overrides`).
+    source : str, Path, mapping, Model or None
+        A YAML file path, the name of a built-in example, the model as a mapping (as the
+        YAML would read), or a Model (copied); None means :data:`DEFAULT_EXAMPLE`.
+    overrides : sequence of str, or mapping
+        ``KEY=VALUE`` items, or ``{KEY: value}``, applied to the raw mapping before
+        validation (see :func:`apply_overrides`).
 
     Returns
     -------
@@ -554,6 +574,13 @@ def load_model(source: str | Path | None = None, overrides: Sequence[str] = ()) 
         Unknown source, unreadable file, YAML error (with line), bad override, or
         validation problems (one ``dotted.key: message (got VALUE)`` line each).
     """
+    overrides = () if overrides is None else overrides
+    if isinstance(source, Model):
+        source = source.model_dump(mode="json")
+    if isinstance(source, Mapping):
+        data = copy.deepcopy(dict(source))
+        apply_overrides(data, overrides)
+        return validate_model(data, "model")
     if source is None:
         source = DEFAULT_EXAMPLE
     path = Path(source)

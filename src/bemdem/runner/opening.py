@@ -1,42 +1,87 @@
-"""Running a staged excavation from a model: stages, per-stage outputs, Kirsch check.
+"""Measures of an excavated opening: wall displacements, damage, and Kirsch's solution.
 
-The orchestration behind ``bemdem run`` for a model whose ``dem_fem`` subdomain has an
-``excavation`` (see :mod:`bemdem.staged_run` for the method).  After each stage it records
-the ground reaction curve (support left against the wall's radial displacement at the
-crown, the springlines and the invert, :data:`bemdem.tunnel.POINTS`), the bonds broken, and
-writes VTK and probes of that stage; at the end the damage by mode and stage and its
-extent against the angle, and, for a circular opening and unbreakable bonds, the
-comparison with Kirsch (wall displacements, stresses at ``1.5 a``, radial lines).
-
-Stresses from the discs are Love-Weber means over a measurement circle; they are compared
-with the mean of Kirsch's field over the same circle (polar Gauss quadrature), so that
-both sides mean the same quantity.
+Displacements of the wall are those of the wall discs (the discs that were bonded to the
+ones removed), radial ``u_r = u . (x - c) / |x - c|`` at each disc's centre, compared with
+Kirsch's solution at the same points (the opening taken as the circle of the model).  The
+error of a set of points is given relative to the largest Kirsch value among them
+(``max |u - u_K| / max |u_K|``), so that points where the analytic value is small (the
+springline under a vertical major stress with ``K0 = 0.5``) do not inflate it; the
+per-point relative errors are reported beside it.
 """
 
 from __future__ import annotations
 
-import csv
-from pathlib import Path
-
 import numpy as np
 
-from bemdem.analytic.kirsch import kirsch_stress
+from bemdem.analytic import cartesian_to_polar_stress, cartesian_to_polar_vector
+from bemdem.analytic import polar as _polar
+from bemdem.analytic.kirsch import kirsch_polar_displacement, kirsch_stress
 from bemdem.bem.interior import evaluate
 from bemdem.bem.partner import BemPartner
-from bemdem.staged_run import excavated, load_state, run_stages
-from bemdem.tunnel import (
-    POINTS,
-    hoop_stress,
-    kirsch_wall,
-    points_at_angles,
-    polar,
-    wall_displacements,
-)
+from bemdem.runner.probes import demfem_probes
 
-__all__ = ["run_excavation", "wall_record", "kirsch_circle_mean", "damage_extent"]
+__all__ = ["POINTS", "polar", "wall_displacements", "hoop_stress", "kirsch_wall", "wall_error",
+           "points_at_angles", "opening_circle", "opening_center", "wall_record",
+           "kirsch_circle_mean", "damage_extent", "unbreakable", "kirsch_validation"]
+
+#: the named wall points of a tunnel and their angle from +x, degrees
+POINTS = {"springline_right": 0.0, "crown": 90.0, "springline_left": 180.0, "invert": 270.0}
 
 
-def _circle(setup):
+def polar(points: np.ndarray, center) -> tuple[np.ndarray, np.ndarray]:
+    """Radius and angle (rad, from +x) of ``points`` [n, 2] about ``center``."""
+    r, c, s = _polar(np.asarray(points, float), np.asarray(center, float))
+    return r, np.arctan2(s, c)
+
+
+def wall_displacements(positions: np.ndarray, u: np.ndarray, center) -> np.ndarray:
+    """Radial displacement [n] of points ``positions`` with displacements ``u``, positive
+    away from ``center``."""
+    _, c, s = _polar(np.asarray(positions, float), np.asarray(center, float))
+    return cartesian_to_polar_vector(np.asarray(u, float), c, s)[0]
+
+
+def hoop_stress(stress: np.ndarray, points: np.ndarray, center) -> np.ndarray:
+    """``sigma_tt`` [n] of stresses [n, 3] (xx, yy, xy) at ``points`` about ``center``."""
+    _, c, s = _polar(np.asarray(points, float), np.asarray(center, float))
+    return cartesian_to_polar_stress(np.asarray(stress, float), c, s)[1]
+
+
+def kirsch_wall(positions: np.ndarray, center, radius: float, insitu, E: float, nu: float,
+                plane: str = "strain") -> np.ndarray:
+    """Kirsch's radial displacement [n] at ``positions`` (induced by the excavation); a
+    point inside the opening's circle (a wall disc's centre can be, see
+    :func:`bemdem.demfem.insitu.wall_offset`) takes the wall's value at its angle."""
+    sxx, syy, sxy = (float(v) for v in insitu)
+    c = np.asarray(center, float)
+    p = np.asarray(positions, float)
+    d = p - c
+    rho = np.hypot(d[:, 0], d[:, 1])
+    p = c + d * (np.maximum(rho, float(radius)) / rho)[:, None]
+    ur, _ = kirsch_polar_displacement(p, c, float(radius), sxx, syy, sxy, E, nu, plane)
+    return ur
+
+
+def wall_error(ur: np.ndarray, ur_ref: np.ndarray) -> float:
+    """``max |u_r - u_K| / max |u_K|`` over the points."""
+    return float(np.abs(ur - ur_ref).max() / np.abs(ur_ref).max())
+
+
+def points_at_angles(positions: np.ndarray, center, angles_deg, window_deg: float
+                     ) -> list[np.ndarray]:
+    """For each angle, the indices of ``positions`` within ``window_deg`` of it."""
+    _, th = polar(positions, center)
+    out = []
+    for ang in angles_deg:
+        dth = np.angle(np.exp(1j * (th - np.radians(ang))))
+        sel = np.flatnonzero(np.abs(dth) <= np.radians(window_deg))
+        if sel.size == 0:
+            sel = np.array([int(np.argmin(np.abs(dth)))])
+        out.append(sel)
+    return out
+
+
+def opening_circle(setup):
     """(center, radius) of a circular opening, or None."""
     reg = setup.excavation.region
     if reg.circle is None:
@@ -45,7 +90,8 @@ def _circle(setup):
     return np.array([cx, cy]), float(r)
 
 
-def _center(setup) -> np.ndarray:
+def opening_center(setup) -> np.ndarray:
+    """Centre of the opening: the circle's, or the outline's vertex mean."""
     reg = setup.excavation.region
     if reg.circle is not None:
         return np.array(reg.circle[:2])
@@ -56,7 +102,7 @@ def _window(setup) -> float:
     """Half-width (degrees) of the arc a named wall point averages over: two disc
     diameters of the wall's mean radius, at least 3 degrees."""
     x = setup.sim.discs.x0[setup.excavation.wall]
-    rho, _ = polar(x, _center(setup))
+    rho, _ = polar(x, opening_center(setup))
     r = float(np.mean(setup.sim.discs.radius[setup.excavation.wall]))
     return max(3.0, float(np.degrees(4 * r / rho.mean())))
 
@@ -67,7 +113,7 @@ def wall_record(setup) -> dict:
     sim, exc = setup.sim, setup.excavation
     x = sim.discs.x0[exc.wall]
     u = sim.discs.u[exc.wall]
-    c = _center(setup)
+    c = opening_center(setup)
     ur = wall_displacements(x, u, c)
     out = {}
     for (name, ang), sel in zip(POINTS.items(), points_at_angles(x, c, POINTS.values(),
@@ -98,7 +144,7 @@ def damage_extent(setup, bins: int = 36) -> list[dict]:
     """Per angular bin: bonds broken in tension and in shear, and the damaged zone's depth
     (largest distance of a break from the opening's centre, less the wall's mean radius)."""
     b = setup.sim.bonds
-    c = _center(setup)
+    c = opening_center(setup)
     wall_r = float(polar(setup.sim.discs.x0[setup.excavation.wall], c)[0].mean())
     broken = b.state != 0
     rows = []
@@ -120,15 +166,8 @@ def damage_extent(setup, bins: int = 36) -> list[dict]:
     return rows
 
 
-def _write_csv(path: Path, rows: list[dict]) -> Path:
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        w.writerows(rows)
-    return path
-
-
-def _elastic(setup) -> bool:
+def unbreakable(setup) -> bool:
+    """True when the subdomain's bonds cannot break (no finite strength)."""
     law = setup.sim.law
     return not (np.isfinite(law.tensile_strength) or np.isfinite(law.shear_strength))
 
@@ -137,8 +176,6 @@ def _radial_lines(setup, model, partners: dict, c, a, s0, E, nu, rm0, rd) -> dic
     """u_r and sigma_tt along the rays of the named wall points, from the wall out to 8 a:
     discs (Love-Weber) in the DEM region, the FE field in the FEM-only part, the BEM
     beyond, each against Kirsch (circle means where the discs measure)."""
-    from bemdem.demfem_run import demfem_probes
-
     bems = [(p.region, p.solution()) for p in partners.values() if isinstance(p, BemPartner)]
     radii = a * np.concatenate([np.linspace(1.0 + (rm0 + 2 * rd) / a, 3.0, 9)[:-1],
                                 np.array([3.0, 3.5, 4.0, 5.0, 6.0, 8.0])])
@@ -169,12 +206,10 @@ def _radial_lines(setup, model, partners: dict, c, a, s0, E, nu, rm0, rd) -> dic
     return out
 
 
-def validation(setup, model, partners: dict | None = None) -> dict:
+def kirsch_validation(setup, model, partners: dict | None = None) -> dict:
     """The final state against Kirsch (circular opening): wall u_r, stresses at 1.5 a
     and near the wall, radial lines at the crown and the springline."""
-    from bemdem.demfem_run import demfem_probes
-
-    c, a = _circle(setup)
+    c, a = opening_circle(setup)
     mat = model.materials[setup.spec.material]
     s0 = (float(model.insitu_stress.sxx), float(model.insitu_stress.syy),
           float(model.insitu_stress.sxy))
@@ -219,111 +254,3 @@ def validation(setup, model, partners: dict | None = None) -> dict:
     if partners is not None:
         out["radial"] = _radial_lines(setup, model, partners, c, a, s0, E, nu, rm0, rd)
     return out
-
-
-def run_excavation(model, partners: dict, ifaces: list, dems: dict, prog, summary: dict,
-                   out_dir: Path, resume: bool = False, progress=None,
-                   dem_progress=None) -> None:
-    """Install, run the stages (recording each), and evaluate; fills ``summary``."""
-    from bemdem.dem.output import write_bonds_vtk, write_particles_vtk
-    from bemdem.demfem_run import write_fem_vtk
-    from bemdem.output import write_boundary_vtk, write_probes_csv
-    from bemdem.probing import probe_values
-
-    name = excavated(dems)
-    setup = dems[name]
-    exc = setup.excavation
-    out_dir = Path(out_dir)
-    files = summary["files"]
-    probes = [(pr.name, p) for pr in model.output.probes for p in pr.points]
-    probe_pts = np.array([p for _, p in probes]) if probes else None
-    owners = None
-    if probes:
-        from bemdem.model.build import locate_probes
-
-        bems = {n: p.region for n, p in partners.items() if isinstance(p, BemPartner)}
-        owners = np.array([o for o, _ in locate_probes(model, bems, dems)])  # as probes.csv
-    grc: list[dict] = []
-    broken_before = [0, 0]
-
-    def on_stage(k, rec):
-        rec["wall"] = wall_record(setup)
-        counts = setup.sim.bonds.counts()
-        rec["new_broken"] = {"tension": counts["broken_tension"] - broken_before[0],
-                             "shear": counts["broken_shear"] - broken_before[1]}
-        broken_before[:] = [counts["broken_tension"], counts["broken_shear"]]
-        grc.append({"stage": k, "support": rec["support"], **{
-            p: rec["wall"][p] for p in POINTS}})
-        tag = f"stage{k}"
-        if model.output.vtk:
-            sim = setup.sim
-            files.append(write_particles_vtk(out_dir / f"{name}_particles_{tag}.vtu",
-                                             sim).name)
-            files.append(write_bonds_vtk(out_dir / f"{name}_bonds_{tag}.vtu", sim).name)
-            files.append(write_fem_vtk(out_dir / f"{name}_fem_{tag}.vtu", setup).name)
-            for bname, p in partners.items():
-                if isinstance(p, BemPartner):  # its boundary at this stage
-                    sol = p.solution()
-                    files.append(write_boundary_vtk(
-                        out_dir / f"{bname}_boundary_{tag}.vtu", p.region.mesh, sol.u,
-                        p.region.total_traction(sol)).name)
-        if probes:
-            bem_sols = {n: (p.region, p.solution()) for n, p in partners.items()
-                        if isinstance(p, BemPartner) and np.any(owners == n)}
-            u, s, _ = probe_values(owners, probe_pts, bem_sols, {name: setup},
-                                   model.output.measure_radius)
-            files.append(write_probes_csv(out_dir / f"probes_{tag}.csv",
-                                          [n for n, _ in probes], probe_pts, u, s).name)
-        prog.note(f"  stage {k}: support {rec['support']:.3g}, "
-                  f"{'converged' if rec['converged'] else 'NOT converged'} in "
-                  f"{rec['iterations']} iteration(s), {rec['seconds']:.1f} s; crown u_r "
-                  f"{rec['wall']['crown']:.4g} m, springline {rec['wall']['springline_right']:.4g}"
-                  f" m; bonds broken {counts['broken_tension']} (tension) "
-                  f"{counts['broken_shear']} (shear)")
-
-    state = None
-    if resume:
-        state = load_state(out_dir, model, partners)
-        prog.note(f"resuming after stage {len(state['stages']) - 1} of {len(exc.stages)}")
-        for rec in state["stages"]:
-            grc.append({"stage": rec["stage"], "support": rec["support"],
-                        **{p: rec["wall"][p] for p in POINTS}})
-        if state["stages"]:
-            last = state["stages"][-1]
-            broken_before[:] = [last["bonds"]["broken_tension"], last["bonds"]["broken_shear"]]
-    err = None
-    try:
-        with prog.stage("coupling", f"excavating in {len(exc.stages)} stages "
-                        f"({exc.removed} discs removed, {len(exc.wall)} wall discs)"):
-            res = run_stages(model, name, setup, partners, ifaces, out_dir, progress=progress,
-                             dem_progress=dem_progress, on_stage=on_stage, resume=state)
-    except Exception as e:  # record what was done, then let the runner report it
-        err = e
-        res = {"stages": getattr(e, "stages", []), "install": None}
-    stages = res["stages"]
-    summary["excavation"] = {
-        "subdomain": name, "removed": exc.removed, "wall_discs": int(len(exc.wall)),
-        "support_resultant": np.abs(exc.support).sum(axis=0).tolist(),
-        "install": res.get("install"), "mode": model.coupling.mode, "stages": stages,
-        "iterations_per_stage": [s["iterations"] for s in stages]}
-    summary["converged"] = bool(stages) and all(s["converged"] for s in stages) and \
-        len(stages) == len(exc.stages)
-    summary["iterations"] = int(sum(s["iterations"] for s in stages))
-    if grc:
-        files.append(_write_csv(out_dir / "ground_reaction.csv", grc).name)
-    if err is not None:
-        raise err
-    rows = damage_extent(setup)
-    files.append(_write_csv(out_dir / "damage_extent.csv", rows).name)
-    summary["excavation"]["damage"] = {
-        "bonds": setup.sim.bonds.counts(),
-        "max_depth": max(r["depth"] for r in rows),
-        "by_stage": [{"stage": s["stage"], **s["new_broken"]} for s in stages]}
-    if _circle(setup) is not None and _elastic(setup) and float(exc.stages[-1]) == 0.0:
-        summary["validation"] = validation(setup, model, partners)
-    summary["excavation"]["grc"] = grc
-    if model.output.figures:
-        from bemdem.output.tunnel_figures import plot_tunnel
-
-        with prog.stage("figures", "drawing the excavation's figures"):
-            files += [p.name for p in plot_tunnel(out_dir, setup, summary, model.name)]

@@ -1,0 +1,265 @@
+"""The build sequence of a run, written once: ``bemdem run`` and ``bemdem check`` share it.
+
+From a validated model: the element counts that put interface edges on a square
+lattice's columns (:func:`lattice_divisions`), the BEM regions, the element counts of the
+FEM zones' interface edges (:func:`interface_divisions`), the in-situ stress's admissibility
+(:func:`check_insitu`), the DEM and DEM/FEM subdomains, and the owner of every probe
+(:func:`locate_probes`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bemdem.bem.interior import INSIDE, OUTSIDE
+from bemdem.dem.packing import axis_rectangle, fitted_columns
+from bemdem.errors import ModelError
+from bemdem.model.build import build_dems, build_regions, require_supported
+from bemdem.model.schema import Model
+from bemdem.runner.kinds import kind_of
+
+__all__ = ["Built", "build", "check_model", "lattice_divisions", "interface_divisions",
+           "check_insitu", "locate_probes"]
+
+
+@dataclass
+class Built:
+    """A model turned into solver objects.
+
+    Attributes
+    ----------
+    model : the model
+    regions : BEM subdomain name -> :class:`~bemdem.bem.region.BemRegion`
+    dems : DEM and DEM/FEM subdomain name -> its setup
+    probes : (owner name, point [2]) per probe point, in the model's order
+    notes : what the builder chose on the user's behalf
+    """
+
+    model: Model
+    regions: dict
+    dems: dict
+    probes: list
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def coupled(self) -> bool:
+        """True when the model has interfaces."""
+        return bool(self.model.interfaces)
+
+    def subdomains(self) -> dict:
+        """Every built subdomain by name, in the model's order."""
+        return {n: self.regions.get(n, self.dems.get(n)) for n in self.model.subdomains
+                if n in self.regions or n in self.dems}
+
+
+def build(model: Model) -> Built:
+    """Build every subdomain of ``model`` and locate its probes."""
+    notes: list[str] = []
+    divisions = None
+    if model.interfaces:
+        bem_div, notes = lattice_divisions(model)
+        regions = build_regions(model, bem_div)
+        divisions = interface_divisions(model, regions)
+    else:
+        regions = build_regions(model)
+    check_insitu(model)
+    dems = build_dems(model, divisions)
+    probes = locate_probes(model, regions, dems)
+    for name, reg in regions.items():
+        notes += [f"{name}: {n}" for n in reg.mesh.notes]
+    return Built(model, regions, dems, probes, notes)
+
+
+def lattice_divisions(model: Model) -> tuple[dict, list[str]]:
+    """Element counts for BEM interface edges over a square lattice: so that the element
+    edges fall between columns of discs, the count is the number of columns (one column per
+    element, whatever ``size`` asks).
+
+    Applies to a horizontal interface edge spanning the x-range of a rectangular DEM region
+    packed as a square lattice (the radius fitted to whole columns, see
+    :func:`bemdem.model.build_dem.pack_and_bond`).  Returns ``({bem: {edge: n}}, notes)``.
+    """
+    out: dict = {}
+    notes: list[str] = []
+    for iface in model.interfaces:
+        a, b = iface.between
+        for bem, dfm in ((a, b), (b, a)):
+            sb, sd = model.subdomains[bem], model.subdomains[dfm]
+            if sb.type != "bem" or sd.type != "dem_fem" or sd.dem.packing.kind != "square":
+                continue
+            poly = sd.dem.region.polygon
+            rect = None if poly is None or sd.dem.region.holes else axis_rectangle(poly)
+            if rect is None:
+                continue
+            x0, _, x1, _ = rect
+            for curve in sb.boundary:
+                if getattr(curve, "polygon", None) is None:
+                    continue
+                v = np.asarray(curve.polygon, float)
+                names = curve.edge_names()
+                for k in range(len(v)):
+                    e0, e1 = v[k], v[(k + 1) % len(v)]
+                    if names[k] != iface.on or abs(e0[1] - e1[1]) > 1e-9 * (x1 - x0):
+                        continue
+                    if not np.allclose(sorted([e0[0], e1[0]]), [x0, x1], atol=1e-9 * (x1 - x0)):
+                        continue
+                    n_c, _ = fitted_columns(x1 - x0, float(sd.dem.packing.radius))
+                    # one column per element: the disc then sits where the element's 2 x 2
+                    # Gauss rule is symmetric (two columns per element read 1e-4 off)
+                    out.setdefault(bem, {})[iface.on] = n_c
+                    notes.append(f"subdomains.{bem}: {n_c} elements on edge {iface.on!r}, "
+                                 "one per column of discs")
+    return out, notes
+
+
+def interface_divisions(model: Model, regions: dict) -> dict:
+    """For every DEM/FEM subdomain, edge name -> element edges its BEM neighbour puts there;
+    a BEM interface edge must have linear elements."""
+    out: dict = {}
+    for k, iface in enumerate(model.interfaces):
+        a, b = iface.between
+        for bem, other in ((a, b), (b, a)):
+            if bem in regions and model.subdomains[other].type == "dem_fem":
+                m = regions[bem].mesh
+                els = m.elements_named([iface.on])
+                if np.any(m.nen[els] != 2):
+                    raise ModelError(
+                        f"interfaces[{k}] ({bem}, {other} on {iface.on!r}): the BEM edge must "
+                        f"have linear elements (`element: linear` for subdomains.{bem}) so that "
+                        "it interpolates the interface as the FEM zone's linear edges do")
+                out.setdefault(other, {})[iface.on] = int(len(els))
+    return out
+
+
+
+def check_insitu(model: Model) -> None:
+    """An in-situ stress is the state of an unbounded rock mass before excavation: the BEM
+    carries it to infinity; a DEM/FEM subdomain takes it only as the neighbour of an
+    infinite region, and a ``dem`` subdomain (no FEM zone to couple through) not at all."""
+    s = model.insitu_stress
+    stressed = any(abs(float(v)) > 0 for v in (s.sxx, s.syy, s.sxy))
+    subs = model.subdomains
+    infinite = {n for n, sd in subs.items() if sd.type == "bem" and sd.region == "infinite"}
+    for name, sd in subs.items():
+        if sd.type == "dem" and stressed:
+            raise ModelError(
+                f"insitu_stress: subdomain {name!r} is of type dem; an in-situ stress is "
+                "installed in `dem_fem` subdomains coupled to an infinite BEM region only; "
+                "set it to zero, or load the discs through their boundary conditions")
+        if sd.type != "dem_fem":
+            continue
+        neighbours = {s_ for i in model.interfaces if name in i.between for s_ in i.between}
+        if stressed and not (neighbours & infinite):
+            raise ModelError(
+                f"insitu_stress: subdomain {name!r} is not coupled to an infinite BEM region. "
+                "The in-situ stress is the stress of a rock mass without bounds; a model that "
+                "ends at finite boundaries would need them loaded by it (give those loads as "
+                "tractions instead, and set insitu_stress to zero), or add an infinite BEM "
+                "region around the DEM/FEM subdomain")
+        if sd.excavation is not None and not stressed:
+            raise ModelError(
+                f"subdomains.{name}.excavation: the model has no insitu_stress, so the "
+                "excavation would release nothing; give insitu_stress")
+
+
+
+def locate_probes(model: Model, regions: dict,
+                  dems: dict | None = None) -> list[tuple[str, np.ndarray]]:
+    """For every probe point, the region that contains it.
+
+    A point on the shared boundary of two regions belongs to the first; a point inside one
+    region and inside or on another is an error (the subdomains overlap).
+
+    Returns
+    -------
+    list of (region name or "", point [2]) in probe order
+
+    Raises
+    ------
+    ModelError
+        Naming each probe point that lies outside every region, or in overlapping ones.
+    """
+    out = []
+    bad = []
+    for k, probe in enumerate(model.output.probes):
+        pts = np.asarray(probe.points, float)
+        codes = {rname: kind_of(reg).classify(reg, pts) for rname, reg in regions.items()}
+        for dname, setup in (dems or {}).items():
+            codes[dname] = kind_of(setup).classify(setup, pts)
+        for j, p in enumerate(pts):
+            holders = [rn for rn, c in codes.items() if c[j] != OUTSIDE]
+            inside = [rn for rn in holders if codes[rn][j] == INSIDE]
+            key = f"output.probes.{k}.points.{j} {p.tolist()} ('{probe.name}')"
+            if not holders:
+                bad.append(key)
+            elif inside and len(holders) > 1:
+                raise ModelError(
+                    f"{key} lies in subdomains {', '.join(repr(h) for h in holders)}, which "
+                    "overlap there; subdomains must not overlap"
+                )
+            out.append((holders[0] if holders else "", p))
+    if bad:
+        raise ModelError("probe point(s) outside every region: " + "; ".join(bad[:10]))
+    return out
+
+
+
+def check_model(model: Model) -> list[str]:
+    """Validate what the schema cannot, with the run's own build sequence (:func:`build`):
+    geometry, in-situ stress, supports, the solving sequence, probes.  Returns notes."""
+    from bemdem.coupling import solving_sequence_of
+    from bemdem.runner.coupled import build_partners
+
+    built = build(model)
+    notes = []
+    for name, obj in built.subdomains().items():
+        notes += [f"subdomain '{name}': {n}" for n in _describe(obj)]
+    notes += built.notes
+    coupled = set()
+    if model.interfaces:
+        partners, ifaces = build_partners(model, built.regions, built.dems)
+        seq = solving_sequence_of(partners, ifaces)
+        coupled = set(partners)
+        notes.append(f"solving sequence {seq.order} (solved {seq.solve_order}); conditions: "
+                     + "; ".join(f"{k}: " + ", ".join(f"{n} {v}" for n, v in c.items())
+                                 for k, c in seq.to_dict()["conditions"].items()))
+    require_supported({n: r for n, r in built.regions.items() if n not in coupled})
+    return notes
+
+
+def _describe(obj) -> list[str]:
+    """One subdomain's size, for ``bemdem check``."""
+    kind = kind_of(obj)
+    if kind.type == "bem":
+        m = obj.mesh
+        return [f"{m.n_elements} elements, {m.n_nodes} nodes, {m.n_tnodes} traction nodes "
+                f"({'infinite' if obj.infinite else 'finite'} region)"]
+    out = []
+    if kind.type == "dem_fem":
+        out.append(f"FEM zone of {len(obj.mesh.elements)} {obj.mesh.kind} elements, "
+                   f"{len(obj.system.tied)} discs tied")
+        ex = obj.excavation
+        if ex is not None:
+            out.append(f"excavation '{ex.name}': {ex.removed} discs removed (cut "
+                       f"{ex.offset:.3g} m inside the opening), {len(ex.wall)} wall discs "
+                       f"carry the support, released in stages {ex.stages}")
+    sim = obj.sim
+    out.append(f"{sim.discs.n} discs, {sim.bonds.n} bonds, dt = {sim.dt:.3g} s (critical "
+               f"{sim.dt_crit:.3g} s), kn = {sim.law.kn:.4g} N/m, kt = {sim.law.kt:.4g} N/m")
+    return out
+
+
+def owners_of(points: np.ndarray, regions: dict, dems: dict) -> np.ndarray:
+    """The subdomain holding each point (the first that does, in the model's order of
+    BEM regions then discs), or ``""`` outside every one."""
+    pts = np.atleast_2d(np.asarray(points, float))
+    owners = np.full(len(pts), "", dtype=object)
+    for name, obj in {**regions, **dems}.items():
+        free = owners == ""
+        if not np.any(free):
+            break
+        inside = kind_of(obj).classify(obj, pts[free]) != OUTSIDE
+        owners[np.flatnonzero(free)[inside]] = name
+    return owners
