@@ -52,7 +52,16 @@ def _cli(name, sets, out):
 
 
 def _jsonable(d):
-    return json.loads(json.dumps(d, default=float))
+    """``d`` as summary.json holds it (NaN written as null)."""
+    def plain(v):
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [plain(x) for x in v]
+        if isinstance(v, float) and v != v:
+            return None
+        return v
+    return plain(json.loads(json.dumps(d, default=float)))
 
 
 def _without_timings(summary: dict) -> dict:
@@ -120,9 +129,8 @@ def _check_arrays(result, out, summary):
 
 
 def _same_json(a: dict, b: dict):
-    """Equal as JSON (NaN equal to NaN)."""
-    assert json.dumps(a, sort_keys=True, default=float) == json.dumps(b, sort_keys=True,
-                                                                       default=float)
+    """Equal as summary.json would hold them."""
+    assert _jsonable(a) == _jsonable(b)
 
 
 @pytest.mark.parametrize("name", sorted(REDUCED))

@@ -35,10 +35,10 @@ from scipy.integrate import quad
 from bemdem.dem.driver import ramp_and_hold, run_to_equilibrium
 from bemdem.dem.packing import Region2D
 from bemdem.demfem.patch import uniform_strain_patch
-from bemdem.demfem_run import run_demfem
 from bemdem.model import validate_model
 from bemdem.model.build_dem import build_dem
 from bemdem.model.build_demfem import build_demfem
+from bemdem.runner.single import run_demfem
 
 E = 1.0e11
 RHO = 2700.0

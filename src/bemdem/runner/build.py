@@ -215,7 +215,7 @@ def check_model(model: Model) -> list[str]:
     built = build(model)
     notes = []
     for name, obj in built.subdomains().items():
-        notes += [f"subdomain '{name}': {n}" for n in _describe(obj)]
+        notes += [f"subdomain '{name}': {n}" for n in kind_of(obj).describe(obj)]
     notes += built.notes
     coupled = set()
     if model.interfaces:
@@ -227,28 +227,6 @@ def check_model(model: Model) -> list[str]:
                                  for k, c in seq.to_dict()["conditions"].items()))
     require_supported({n: r for n, r in built.regions.items() if n not in coupled})
     return notes
-
-
-def _describe(obj) -> list[str]:
-    """One subdomain's size, for ``bemdem check``."""
-    kind = kind_of(obj)
-    if kind.type == "bem":
-        m = obj.mesh
-        return [f"{m.n_elements} elements, {m.n_nodes} nodes, {m.n_tnodes} traction nodes "
-                f"({'infinite' if obj.infinite else 'finite'} region)"]
-    out = []
-    if kind.type == "dem_fem":
-        out.append(f"FEM zone of {len(obj.mesh.elements)} {obj.mesh.kind} elements, "
-                   f"{len(obj.system.tied)} discs tied")
-        ex = obj.excavation
-        if ex is not None:
-            out.append(f"excavation '{ex.name}': {ex.removed} discs removed (cut "
-                       f"{ex.offset:.3g} m inside the opening), {len(ex.wall)} wall discs "
-                       f"carry the support, released in stages {ex.stages}")
-    sim = obj.sim
-    out.append(f"{sim.discs.n} discs, {sim.bonds.n} bonds, dt = {sim.dt:.3g} s (critical "
-               f"{sim.dt_crit:.3g} s), kn = {sim.law.kn:.4g} N/m, kt = {sim.law.kt:.4g} N/m")
-    return out
 
 
 def owners_of(points: np.ndarray, regions: dict, dems: dict) -> np.ndarray:

@@ -51,6 +51,12 @@ class BemKind:
     def classify(self, region: BemRegion, points: np.ndarray) -> np.ndarray:
         return classify_points(region, points)
 
+    def describe(self, region: BemRegion) -> list[str]:
+        """Its size, for ``bemdem check``."""
+        m = region.mesh
+        return [f"{m.n_elements} elements, {m.n_nodes} nodes, {m.n_tnodes} traction nodes "
+                f"({'infinite' if region.infinite else 'finite'} region)"]
+
     def summary(self, region: BemRegion) -> dict:
         m = region.mesh
         return {"type": "bem", "region": "infinite" if region.infinite else "finite",
@@ -76,6 +82,12 @@ class DemKind:
 
     def probes(self, setup: DemSetup, points, radius):
         return dem_probes(setup, points, radius)
+
+    def describe(self, setup: DemSetup) -> list[str]:
+        """Its size and time step, for ``bemdem check``."""
+        sim = setup.sim
+        return [f"{sim.discs.n} discs, {sim.bonds.n} bonds, dt = {sim.dt:.3g} s (critical "
+                f"{sim.dt_crit:.3g} s), kn = {sim.law.kn:.4g} N/m, kt = {sim.law.kt:.4g} N/m"]
 
     def summary(self, setup: DemSetup, hist: History) -> dict:
         sim = setup.sim
@@ -105,6 +117,33 @@ class DemKind:
     def write(self, out, setup: DemSetup, hist: History, figures: bool = True) -> None:
         out.dem(setup, hist, self.particle_fields(setup), figures=figures)
 
+    def label(self, setup: DemSetup) -> str:
+        """What the console says of a run of the subdomain alone."""
+        return (f"running DEM '{setup.name}' ({setup.sim.discs.n} discs, "
+                f"dt = {setup.sim.dt:.3g} s)")
+
+    def run_alone(self, setup: DemSetup, out, progress=None) -> History:
+        """The subdomain's protocol on its own conditions, with its particle snapshots."""
+        from bemdem.dem.output import write_particles_vtk
+        from bemdem.runner.single import run_dem
+
+        kw = self.particle_fields(setup)
+
+        def snapshot(k):
+            out.write(f"{setup.name}_particles_{k:04d}.vtu",
+                      lambda p: write_particles_vtk(p, setup.sim, **kw), "vtk")
+
+        return run_dem(setup, progress, snapshot)
+
+    def notes(self, setup: DemSetup, summary: dict) -> list[str]:
+        """Remarks on a finished run alone: not in equilibrium at the end."""
+        ratio = summary["final"]["unbalanced_ratio"]
+        if ratio < 1e-3:
+            return []
+        return [f"{setup.name}: not in equilibrium at the end (unbalanced-force ratio "
+                f"{ratio:.3g}); under the loads the assembly may be failing or collapsing, "
+                "or the protocol is too short; see the history and damage outputs"]
+
     def arrays(self, setup: DemSetup, solution=None) -> dict[str, np.ndarray]:
         """Discs (reference and current positions, radius, displacement, velocity,
         rotation, Love-Weber stress [n, 3] xx, yy, xy in Pa) and bonds (pairs, state,
@@ -122,6 +161,16 @@ class DemFemKind(DemKind):
 
     def probes(self, setup: DemFemSetup, points, radius):
         return demfem_probes(setup, points, radius)
+
+    def describe(self, setup: DemFemSetup) -> list[str]:
+        out = [f"FEM zone of {len(setup.mesh.elements)} {setup.mesh.kind} elements, "
+               f"{len(setup.system.tied)} discs tied"]
+        ex = setup.excavation
+        if ex is not None:
+            out.append(f"excavation '{ex.name}': {ex.removed} discs removed (cut "
+                       f"{ex.offset:.3g} m inside the opening), {len(ex.wall)} wall discs "
+                       f"carry the support, released in stages {ex.stages}")
+        return out + super().describe(setup)
 
     def summary(self, setup: DemFemSetup, hist: History) -> dict:
         system = setup.system
@@ -166,6 +215,19 @@ class DemFemKind(DemKind):
 
     def write(self, out, setup: DemFemSetup, hist: History, figures: bool = True) -> None:
         out.dem(setup, hist, self.particle_fields(setup), figures=figures, fem=True)
+
+    def label(self, setup: DemFemSetup) -> str:
+        return (f"running DEM/FEM '{setup.name}' ({setup.n_real} discs, "
+                f"{len(setup.mesh.elements)} elements, dt = {setup.system.dt:.3g} s)")
+
+    def run_alone(self, setup: DemFemSetup, out, progress=None) -> History:
+        from bemdem.runner.single import run_demfem
+
+        return run_demfem(setup, progress)
+
+    def notes(self, setup: DemFemSetup, summary: dict) -> list[str]:
+        """The system's notes (the overlap's choices)."""
+        return [f"{setup.name}: {n}" for n in setup.system.notes]
 
     def arrays(self, setup: DemFemSetup, solution=None) -> dict[str, np.ndarray]:
         """As for ``dem`` (bond forces as they act, the discs' stress with the bond forces

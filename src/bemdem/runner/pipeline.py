@@ -130,43 +130,20 @@ def _solve_bem(ctx: RunContext, name: str, reg) -> None:
 
 def _run_alone(ctx: RunContext, name: str, setup) -> None:
     """A DEM or DEM/FEM subdomain on its own conditions, with its summary and outputs."""
-    from bemdem.dem.output import write_particles_vtk
-    from bemdem.runner.single import run_dem, run_demfem
-
     kind = kind_of(setup)
-    sim, qs = setup.sim, setup.spec.quasi_static
-    what = "DEM" if kind.type == "dem" else "DEM/FEM"
-    size = f"{sim.discs.n} discs" if kind.type == "dem" else \
-        f"{setup.n_real} discs, {len(setup.mesh.elements)} elements"
-    dt = sim.dt if kind.type == "dem" else setup.system.dt
+    qs = setup.spec.quasi_static
     progress = ctx.report.dem_progress(None if qs.tolerance is None else float(qs.tolerance))
-    with ctx.report.phase("dem", f"running {what} '{name}' ({size}, dt = {dt:.3g} s)"):
+    with ctx.report.phase("dem", kind.label(setup)):
         try:
-            if kind.type == "dem":
-                def snapshot(k):
-                    kw = kind.particle_fields(setup)
-                    ctx.out.write(f"{name}_particles_{k:04d}.vtu",
-                                  lambda p: write_particles_vtk(p, sim, **kw), "vtk")
-
-                hist = run_dem(setup, progress, snapshot)
-            else:
-                hist = run_demfem(setup, progress)
+            hist = kind.run_alone(setup, ctx.out, progress)
         except BemdemError:
             ctx.summary["subdomains"][name] = kind.summary(setup, History())
             kind.write(ctx.out, setup, History(), figures=False)
             raise
     ctx.histories[name] = hist
     ctx.summary["subdomains"][name] = kind.summary(setup, hist)
-    if kind.type == "dem_fem":
-        ctx.summary["notes"] += [f"{name}: {n}" for n in setup.system.notes]
-    else:
-        ratio = ctx.summary["subdomains"][name]["final"]["unbalanced_ratio"]
-        if not ratio < 1e-3:
-            ctx.summary["notes"].append(
-                f"{name}: not in equilibrium at the end (unbalanced-force ratio {ratio:.3g}); "
-                "under the loads the assembly may be failing or collapsing, or the protocol "
-                "is too short; see the history and damage outputs")
-    with ctx.report.phase("output", f"writing {what} outputs of '{name}'"):
+    ctx.summary["notes"] += kind.notes(setup, ctx.summary["subdomains"][name])
+    with ctx.report.phase("output", f"writing outputs of '{name}'"):
         kind.write(ctx.out, setup, hist, ctx.model.output.figures)
 
 
