@@ -126,7 +126,7 @@ def evaluate(region: BemRegion, sol: BoundarySolution, points, check: bool | Non
         sub = near[idx].astype(np.bool_)
         out_u = np.zeros((idx.size, 2))
         out_s = np.zeros((idx.size, 3))
-        glx, glw = region._glx, region._glw
+        glx, glw = region.gauss_rules
         K.interior(
             m.nodes, m.conn, m.nen, m.tconn, sol.u, sol.t, q, sub,
             np.ascontiguousarray(u0[idx]), np.ascontiguousarray(g0[idx]),

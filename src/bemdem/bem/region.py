@@ -75,6 +75,19 @@ class _Pattern:
     resultant: np.ndarray  # [Nt] weights: net traction = sum_tn w t (infinite regions)
 
 
+def _unpack(pat: _Pattern, x, u_val, t_val) -> BoundarySolution:
+    """The boundary solution of the pattern's unknowns ``x`` with the known values."""
+    u = u_val.ravel().copy()
+    t = t_val.ravel().copy()
+    nu = pat.u_cols.size
+    nt = pat.t_cols.size
+    u[pat.u_cols] = x[:nu]
+    t[pat.t_cols] = x[nu:nu + nt]
+    u_inf = np.zeros(2)
+    u_inf[pat.inf_comps] = x[nu + nt:]
+    return BoundarySolution(u.reshape(-1, 2), t.reshape(-1, 2), u_inf)
+
+
 @dataclass
 class CondensedInterface:
     """The region condensed onto an interface (paper eqs. 13-22).
@@ -142,7 +155,7 @@ class CondensedInterface:
         x = self._x0 + self._X @ np.asarray(u, float).reshape(-1)
         uc = np.zeros_like(self._u_known_vals)
         uc[self.nodes] = np.asarray(u, float).reshape(-1, 2)
-        return self._region._unpack(self._pattern, x, self._u_known_vals + uc, self._t_given)
+        return _unpack(self._pattern, x, self._u_known_vals + uc, self._t_given)
 
 
 class BemRegion:
@@ -194,6 +207,20 @@ class BemRegion:
         self._tnode_normals = self._traction_node_normals()
 
     # ------------------------------------------------------------------ geometry
+    @property
+    def traction_node_normals(self) -> np.ndarray:
+        """Unit normal ``n`` at each traction node [Nt, 2], averaged over the elements
+        sharing it: the normal of the tractions ``t = sigma n`` (a pressure ``p`` is
+        ``t = -p n``, the in-situ traction ``sigma_0 n``)."""
+        return self._tnode_normals
+
+    @property
+    def gauss_rules(self) -> tuple[np.ndarray, np.ndarray]:
+        """The Gauss-Legendre rules of 1..16 points the kernels choose from, packed as
+        rows ``(points [17, 16], weights [17, 16])`` (see
+        :func:`bemdem.bem.quadrature.gauss_table`)."""
+        return self._glx, self._glw
+
     def _traction_node_normals(self) -> np.ndarray:
         """Unit normal at each traction node, averaged over the elements sharing it."""
         m = self.mesh
@@ -376,17 +403,6 @@ class BemRegion:
             b = np.concatenate([b, net])
         return b
 
-    def _unpack(self, pat: _Pattern, x, u_val, t_val) -> BoundarySolution:
-        u = u_val.ravel().copy()
-        t = t_val.ravel().copy()
-        nu = pat.u_cols.size
-        nt = pat.t_cols.size
-        u[pat.u_cols] = x[:nu]
-        t[pat.t_cols] = x[nu:nu + nt]
-        u_inf = np.zeros(2)
-        u_inf[pat.inf_comps] = x[nu + nt:]
-        return BoundarySolution(u.reshape(-1, 2), t.reshape(-1, 2), u_inf)
-
     # ------------------------------------------------------------------ public
     def is_supported(self, interface: tuple[str, ...] = ()) -> bool:
         """Whether the displacement conditions (and the interface, if given) hold the region
@@ -429,7 +445,7 @@ class BemRegion:
         x = sla.lu_solve(pat.lu, self._rhs(pat, u_val, t_val))
         if not np.all(np.isfinite(x)):
             raise SolverError(f"subdomain '{self.name}': the boundary solve gave non-finite values")
-        return self._unpack(pat, x, u_val, t_val)
+        return _unpack(pat, x, u_val, t_val)
 
     def consistent_matrix(self, elements: np.ndarray) -> np.ndarray:
         """``N_jn = int N_j N_n dS`` (paper eq. 20) over ``elements`` as ``[N, Nt]``.
@@ -604,7 +620,7 @@ def boundary_state(region: BemRegion, sol: BoundarySolution, e: np.ndarray, xi: 
     if np.any(lin):
         rec = _recovered_slopes(m, sol)
         duds[lin] = np.einsum("na,nak->nk", N[lin, :2], rec[tconn[lin, :2]])
-        nl = np.einsum("na,nak->nk", N[lin, :2], region._tnode_normals[tconn[lin, :2]])
+        nl = np.einsum("na,nak->nk", N[lin, :2], region.traction_node_normals[tconn[lin, :2]])
         n[lin] = nl / np.linalg.norm(nl, axis=1)[:, None]
         s[lin] = np.column_stack([-n[lin, 1], n[lin, 0]])
     t = np.einsum("na,nak->nk", N, sol.t[tconn])

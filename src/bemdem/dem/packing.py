@@ -318,9 +318,28 @@ class Region2D:
         hi = self.outer.max(axis=0)
         return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
 
-    def _scale(self) -> float:
+    def scale(self) -> float:
+        """Length scale of the region and its coordinates, m.
+
+        ``max(|x_min|, |y_min|, |x_max|, |y_max|, x_max - x_min, y_max - y_min)`` of the
+        bounds: the size that rounding of the coordinates is relative to (tolerances are
+        small multiples of it).
+        """
         x0, y0, x1, y1 = self.bounds()
         return max(abs(x0), abs(y0), abs(x1), abs(y1), x1 - x0, y1 - y0)
+
+    def boundary_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The boundary in the form the geometry kernels take: ``(edges, circle)``.
+
+        Returns
+        -------
+        edges : [m, 4] float64, read-only
+            Each edge ``(x_a, y_a, x_b, y_b)`` of the outer ring (counter-clockwise) and
+            the holes (clockwise), ring after ring; empty for an annulus.
+        circle : [4] float64, read-only
+            ``(cx, cy, r_inner, r_outer)`` of an annulus, zeros for a polygon.
+        """
+        return self._seg, self._circ
 
 
 # --------------------------------------------------------------------------- packing
@@ -375,7 +394,7 @@ def _lattice(where, region, radius, X, Y, kind):
         raise ModelError(f"{where}: radius = {radius} would need {count} lattice points")
     P = np.column_stack([X.reshape(-1), Y.reshape(-1)])
     # rounding slack of the lattice coordinates (a few ulps), far below 1e-12 of the scale
-    tol = 8.0 * _EPS * (region._scale() + radius)
+    tol = 8.0 * _EPS * (region.scale() + radius)
     P = P[region.contains(P, radius - tol)]
     if len(P) == 0:
         raise ModelError(f"{where}: no disc of radius {radius} fits in the region")
@@ -475,7 +494,7 @@ def _boundary_cells(region: Region2D, x0, y0, h, nx, ny, rq):
     centre of cell c is inside (exact test), ``start``/``edges`` list the edges within
     ``rq`` of each cell (see :func:`bemdem.dem._packing_kernels.build_local`).
     """
-    seg, circ = region._seg, region._circ
+    seg, circ = region.boundary_arrays()
     if region.circle is not None:
         z = np.zeros(1, dtype=np.int64)
         return (seg, circ, z, z, np.zeros(nx * ny + 1, dtype=np.int64), z,
@@ -564,7 +583,7 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None)
         raise ModelError(f"{where}: seed = {seed!r} must be an integer") from None
 
     x0, y0, x1, y1 = region.bounds()
-    scale = region._scale() + r_max
+    scale = region.scale() + r_max
     eps = min(max(1e-9 * r_min, 64.0 * _EPS * scale), 1e-7 * r_min)
     lift = max(1e-12 * r_max, 32.0 * _EPS * scale)
     h = 2.0 * r_max * (1.0 + 1e-9)

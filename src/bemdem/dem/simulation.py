@@ -19,7 +19,7 @@ from bemdem.dem.bonds import Bonds, ContactLaw
 from bemdem.dem.state import Discs
 from bemdem.errors import ModelError, SolverError
 
-__all__ = ["Damping", "Wall", "Simulation"]
+__all__ = ["BOND_STATE", "DISC_STATE", "Damping", "Simulation", "Wall"]
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,19 @@ class Wall:
     point: tuple[float, float]
     normal: tuple[float, float]
     velocity: tuple[float, float] = (0.0, 0.0)
+
+
+DISC_STATE = ("x0", "u", "v", "theta", "omega", "fix", "vpres", "f_ext", "m_ext")
+BOND_STATE = ("d0", "ft", "state", "t_break", "x_break", "c0")
+
+
+def _restored(current: np.ndarray, saved, key: str) -> np.ndarray:
+    """``saved`` as a C-contiguous array of ``current``'s dtype, checked for its shape."""
+    out = np.ascontiguousarray(saved, dtype=current.dtype)
+    if out.shape != current.shape:
+        raise ModelError(f"restore_state: '{key}' has shape {out.shape}, the model "
+                         f"{current.shape} (a state saved from another model?)")
+    return out
 
 
 class Simulation:
@@ -204,6 +217,82 @@ class Simulation:
     def pairs(self) -> np.ndarray:
         """Current unbonded neighbour pairs ``[c, 2]`` (within the skin; touching or not)."""
         return np.column_stack([self._ci, self._cj])
+
+    # -------------------------------------------------------------- state
+    def save_state(self) -> dict[str, np.ndarray]:
+        """Copies of everything that changes while the simulation runs.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Flat keys: ``discs.<a>`` for ``a`` in :data:`DISC_STATE` and ``discs.moving``
+            (the degrees of freedom :meth:`prescribe` moves), ``bonds.<a>`` for ``a`` in
+            :data:`BOND_STATE`, the unbonded pairs with their tangential spring forces
+            ``contacts.i``, ``contacts.j``, ``contacts.ft``, the walls ``walls.state``
+            (point, normal, tangential speed) and ``walls.ft``, and the clock and work
+            ``sim.time``, ``sim.steps``, ``sim.hold_at``, ``sim.work`` (0-d arrays for the
+            scalars), ready for ``numpy.savez``.
+        """
+        d, b = self.discs, self.bonds
+        out = {f"discs.{a}": getattr(d, a).copy() for a in DISC_STATE}
+        moving = getattr(self, "_moving", None)
+        out["discs.moving"] = np.zeros((d.n, 2), bool) if moving is None else moving.copy()
+        out.update({f"bonds.{a}": getattr(b, a).copy() for a in BOND_STATE})
+        out["contacts.i"] = self._ci.copy()
+        out["contacts.j"] = self._cj.copy()
+        out["contacts.ft"] = self._cft.copy()
+        out["walls.state"] = self._wall_arr.copy()
+        out["walls.ft"] = self._wall_ft.copy()
+        out["sim.time"] = np.array(self.time)
+        out["sim.steps"] = np.array(self.steps, dtype=np.int64)
+        out["sim.hold_at"] = np.array(self._hold_at, dtype=np.int64)
+        out["sim.work"] = self.work.copy()
+        return out
+
+    def restore_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Put back a state from :meth:`save_state` of a simulation of the same model.
+
+        The arrays are copied in (C-contiguous, of this simulation's dtypes) and the
+        neighbour list is rebuilt (:meth:`rebuild_neighbours`), the saved pairs' tangential
+        spring forces carried over; the simulation then continues as the saved one did,
+        to round-off (the pair list may be ordered differently).  The contact, wall and
+        motion entries are optional (a state without them starts with none).
+
+        Raises
+        ------
+        ModelError
+            An array whose shape does not fit this model.
+        """
+        d, b = self.discs, self.bonds
+        for part, obj, names in (("discs", d, DISC_STATE), ("bonds", b, BOND_STATE)):
+            for a in names:
+                key = f"{part}.{a}"
+                setattr(obj, a, _restored(getattr(obj, a), arrays[key], key))
+        if "discs.moving" in arrays:
+            moving = np.asarray(arrays["discs.moving"], bool)
+            self._moving = moving.copy() if moving.any() else None
+        if "walls.state" in arrays:
+            self._wall_arr = _restored(self._wall_arr, arrays["walls.state"], "walls.state")
+            self._wall_ft = _restored(self._wall_ft, arrays["walls.ft"], "walls.ft")
+        if "contacts.i" in arrays:
+            ci = np.ascontiguousarray(arrays["contacts.i"], dtype=np.int64)
+            self._ci = ci
+            self._cj = np.ascontiguousarray(arrays["contacts.j"], dtype=np.int64)
+            self._cft = np.ascontiguousarray(arrays["contacts.ft"], dtype=np.float64)
+            ptr = np.zeros(d.n + 1, dtype=np.int64)
+            np.cumsum(np.bincount(ci, minlength=d.n), out=ptr[1:])
+            self._cptr_first = ptr  # CSR by first particle: the pairs are grouped by ci
+        else:
+            self._ci = np.zeros(0, dtype=np.int64)
+            self._cj = np.zeros(0, dtype=np.int64)
+            self._cft = np.zeros(0)
+            self._cptr_first = np.zeros(d.n + 1, dtype=np.int64)
+        self.time = float(np.asarray(arrays["sim.time"]))
+        self.steps = int(np.asarray(arrays["sim.steps"]))
+        if "sim.hold_at" in arrays:
+            self._hold_at = int(np.asarray(arrays["sim.hold_at"]))
+        self.work = _restored(self.work, arrays["sim.work"], "sim.work")
+        self.rebuild_neighbours()
 
     # -------------------------------------------------------------- stepping
     def critical_time_step(self) -> float:

@@ -144,7 +144,7 @@ class Bridging:
         if self.kind not in ("linear", "smooth", "none"):
             raise ModelError(f"overlap.weighting must be linear, smooth or none "
                              f"(got {self.kind!r})")
-        scale = max(self.dem._scale(), self.fem._scale())
+        scale = max(self.dem.scale(), self.fem.scale())
         h = self.spacing or 1e-3 * scale
         tol = 1e-7 * scale
         sd = boundary_pieces(self.dem, h)
@@ -176,6 +176,12 @@ class Bridging:
         self._fem_end = _Ends(fem_end, np.zeros(len(fem_end)))
         self._tol = tol
         self._probe = probe
+
+    @property
+    def tol(self) -> float:
+        """Geometric tolerance of the overlap's containment tests, m: ``1e-7`` of the
+        larger region's :meth:`~bemdem.dem.packing.Region2D.scale`."""
+        return self._tol
 
     def is_fem_end(self, pieces: np.ndarray) -> np.ndarray:
         """Which pieces [m, 2, 2] of the FEM zone's boundary end inside the DEM region (see
@@ -497,10 +503,10 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
       so that the untied discs, all of whose bonds then have weight 1, stay balanced).
 
     The discs keep the continuum's rotation (none under a symmetric strain): their moments
-    must balance at it, through the bond weights.  (Rotations as further unknowns, as
-    before, made the exact state one with the tied discs turned by up to 0.24 gamma under
-    a shear gamma: a patch test holding the rotations of a wider band of discs at zero then
-    read 1e-4 to 3e-4 off; with the rotations kept, 1e-14 in a static solve.)
+    must balance at it, through the bond weights.  (With the rotations as further
+    unknowns the exact state has the tied discs turned by up to 0.24 gamma under a shear
+    gamma: a patch test holding the rotations of a wider band of discs at zero then reads
+    1e-4 to 3e-4 off; with the rotations kept, 1e-14 in a static solve.)
 
     A symmetric FE stress alone cannot do it: it carries no net "reciprocal flux" (the
     quantity sum_k int phi c_k . sigma_k n across the overlap, conserved by any symmetric
@@ -515,6 +521,11 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     in the unknowns; a second step takes up round-off).  Applied only when the unit-weight
     DEM balances its interior discs under an affine field (lattices): for a packing whose
     own affine state is not an equilibrium there is no affine patch test to pass.
+
+    The phases: :func:`_affine_equilibrium` (the lattice check), :func:`_correction_zone`
+    and :func:`_balanced_rows` (the unknowns and the rows), :func:`_dem_rows` and
+    :func:`_fem_columns` (the residual's parts), :class:`_MinNorm` (the minimum-norm
+    steps) and :func:`_stable_correction` (the attempts).
 
     Parameters
     ----------
@@ -531,12 +542,10 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
         (:func:`rotation_operator`); their moments then reach the nodes through it instead
         of having to balance disc by disc
     """
-    from bemdem.fem.explicit import _b_matrices
-    from bemdem.fem.mesh import boundary_edges
+    from bemdem.fem.explicit import b_matrices
 
     n = len(x0)
     nn = mesh.nodes.shape[0]
-    X = mesh.nodes
     conn = mesh.elements
     nen = conn.shape[1]
     alpha0 = np.asarray(bond_alpha, float).copy()
@@ -545,30 +554,77 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     is_tied = np.zeros(n, bool)
     is_tied[tied] = True
     r_mean = float(np.mean(radius[tied]))
+    if not _affine_equilibrium(x0, bonds_i, bonds_j, Bn, Bt, kn, kt, tied, is_tied,
+                               fscale * 1e-8, r_mean):
+        return _unchanged(alpha0, "overlap: the packing is not in equilibrium under a "
+                                  "uniform strain (not a lattice); the bridging weights were "
+                                  "not made consistent")
 
-    def unchanged(note):
-        return Consistency(alpha0, None, np.nan, np.nan, False, note)
+    gauss = [(a, b) for a in (-1 / np.sqrt(3), 1 / np.sqrt(3)) for b in
+             (-1 / np.sqrt(3), 1 / np.sqrt(3))] if mesh.kind == "quad4" else [(1 / 3, 1 / 3)]
+    B, detJ = b_matrices(mesh, gauss)
+    V = detJ * thickness
+    ng = B.shape[1]
+    zone, elem_p = _correction_zone(mesh, x0[tied], gauss_weight)
+    tie = sp.csr_matrix(tie)
+    cons, near = _balanced_rows(mesh, zone, tie, x0[tied], radius[tied], is_fem_end)
+    mcons = tied[~near[conn[elem_p]].any(axis=1)] if rotation_tie is None else tied[:0]
+    adjustable = np.flatnonzero(is_tied[bonds_i] & is_tied[bonds_j])
+    if not cons.any() or len(adjustable) == 0:
+        return _unchanged(alpha0, "overlap: no node or bond to balance")
 
-    # the unit-weight DEM must be balanced at its interior discs under an affine field
+    S, keep = _dem_rows(tie, tied, mcons, cons, nn, n, r_mean, rotation_tie)
+    ez = np.flatnonzero(zone)
+    dofs = (2 * conn[:, :, None] + np.arange(2)).reshape(len(conn), 2 * nen)
+    fem_rows, AF = _fem_columns(B, D, V, gauss_weight, ez, dofs, nn, len(mcons), keep)
+    nF = len(ez) * ng * 6
+    # weights of the minimum-norm step: relative to each part's share
+    gwz = gauss_weight[ez].ravel()
+    wF = np.repeat(gwz + 1e-2, 6) ** 2
+    wB = 0.1 * (alpha0[adjustable] + 1e-2) ** 2
+    # the residual is linear in the unknowns: its columns for the bond weights
+    units = [_affine(x0, eps) for eps in _STRAINS]
+    A = sp.hstack([sp.vstack(AF), sp.vstack([
+        S @ (-(Bn.T @ sp.diags(kn * (Bn @ u)) + Bt.T @ sp.diags(kt * (Bt @ u)))).tocsc()[
+            :, adjustable] for u in units])]).tocsr()
+    steps = _MinNorm(A, S, AF, fem_rows, Bn, Bt, kn, kt, units, alpha0, adjustable, nF,
+                     fscale, max_iter)
+    fem = (B, V, D, gauss_weight, dofs, ez, ng)
+    return _stable_correction(steps, wF, wB, attempts, fem, Bn, Bt, kn, kt, tied, tie,
+                              n, nn, len(conn), rotation_tie)
+
+
+def _unchanged(alpha0: np.ndarray, note: str) -> Consistency:
+    """The weights as they are, not applied, with the note why."""
+    return Consistency(alpha0, None, np.nan, np.nan, False, note)
+
+
+def _affine_equilibrium(x0, bonds_i, bonds_j, Bn, Bt, kn, kt, tied, is_tied, ftol,
+                        r_mean) -> bool:
+    """Whether the unit-weight DEM balances its interior tied discs (those of the largest
+    coordination) under the three unit strains: forces within ``ftol``, moments within
+    ``ftol r_mean``."""
+    n = len(x0)
     K1 = (Bn.T @ sp.diags(kn) @ Bn + Bt.T @ sp.diags(kt) @ Bt).tocsr()
     coord = np.bincount(np.concatenate([bonds_i, bonds_j]), minlength=n)
     interior = np.flatnonzero(is_tied & (coord == coord[tied].max()))
     for eps in _STRAINS:
         u = _affine(x0, eps)
         F = (K1 @ u).reshape(-1, 3)[interior]
-        if np.abs(F[:, :2]).max(initial=0) > 1e-8 * fscale or \
-                np.abs(F[:, 2]).max(initial=0) > 1e-8 * fscale * r_mean:
-            return unchanged("overlap: the packing is not in equilibrium under a uniform "
-                             "strain (not a lattice); the bridging weights were not made "
-                             "consistent")
+        if np.abs(F[:, :2]).max(initial=0) > ftol or \
+                np.abs(F[:, 2]).max(initial=0) > ftol * r_mean:
+            return False
+    return True
 
-    # rows and unknowns
-    gauss = [(a, b) for a in (-1 / np.sqrt(3), 1 / np.sqrt(3)) for b in
-             (-1 / np.sqrt(3), 1 / np.sqrt(3))] if mesh.kind == "quad4" else [(1 / 3, 1 / 3)]
-    B, detJ = _b_matrices(mesh, gauss)
-    V = detJ * thickness
-    ng = B.shape[1]
-    elem_p, _ = shape_functions(mesh, x0[tied])
+
+def _correction_zone(mesh: FemMesh, x_tied: np.ndarray, gauss_weight: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Elements whose Gauss points get a correction [e] bool: those holding tied discs or
+    of FEM weight below one, and the ring of elements around them; also the element of
+    each tied disc."""
+    nn = mesh.nodes.shape[0]
+    conn = mesh.elements
+    elem_p, _ = shape_functions(mesh, x_tied)
     zone = np.zeros(len(conn), bool)
     zone[elem_p] = True
     zone |= (gauss_weight < 1.0 - 1e-12).any(axis=1)
@@ -579,30 +635,46 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
     ring = np.zeros(nn, bool)
     ring[conn[zone].ravel()] = True
     zone |= ring[conn].any(axis=1)
+    return zone, elem_p
+
+
+def _balanced_rows(mesh: FemMesh, zone: np.ndarray, tie: sp.csr_matrix,
+                   x_tied: np.ndarray, r_tied: np.ndarray, is_fem_end
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The FE nodes whose rows are balanced [nodes] bool (of the zone's elements or tied,
+    not near the union's outer boundary), and the nodes near that boundary [nodes]
+    bool: within one element of it, or reached by the tie of a disc whose cell touches
+    it."""
+    from bemdem.fem.mesh import boundary_edges
+
+    nn = mesh.nodes.shape[0]
+    X = mesh.nodes
+    conn = mesh.elements
     be = boundary_edges(mesh)
     outer = ~np.asarray(is_fem_end(X[be]), bool)
     near = np.zeros(nn, bool)
     near[be[outer].ravel()] = True
     near[conn[near[conn].any(axis=1)].ravel()] = True
-    tie = sp.csr_matrix(tie)
     if outer.any():
         # an edge disc's cell (a diameter deep) carries its share of the boundary traction
         # to the nodes it covers, past the first element when the elements are finer
         ends = _Ends(X[be[outer]], np.zeros(int(outer.sum())))
-        edge = np.flatnonzero(ends.distance(x0[tied]) < 1.5 * radius[tied])
+        edge = np.flatnonzero(ends.distance(x_tied) < 1.5 * r_tied)
         Te = tie[edge].tocoo()
-        reach = ends.distance(X[Te.col]) < 2.5 * radius[tied][edge][Te.row]
+        reach = ends.distance(X[Te.col]) < 2.5 * r_tied[edge][Te.row]
         near[Te.col[reach]] = True
     in_zone = np.zeros(nn, bool)
     in_zone[conn[zone].ravel()] = True
     in_zone[tie.indices] = True
-    cons = in_zone & ~near
-    mcons = tied[~near[conn[elem_p]].any(axis=1)] if rotation_tie is None else tied[:0]
-    adjustable = np.flatnonzero(is_tied[bonds_i] & is_tied[bonds_j])
-    if not cons.any() or len(adjustable) == 0:
-        return unchanged("overlap: no node or bond to balance")
+    return in_zone & ~near, near
 
-    # S: the DEM's forces on its dofs -> balanced rows (nodes through N^T; moments / r)
+
+def _dem_rows(tie, tied, mcons, cons, nn, n, r_mean, rotation_tie
+              ) -> tuple[sp.csr_matrix, np.ndarray]:
+    """``S``: the DEM's forces on its dofs [3n] to the balanced rows (the nodes through
+    ``N^T``, the balanced moments ``mcons`` divided by ``r_mean``, and with a rotation
+    tie the tied moments through ``R^T``); and which of the ``2 nodes + len(mcons)`` rows
+    are kept."""
     Nc = sp.csr_matrix(tie).tocoo()
     keep_n = np.repeat(cons, 2)
     S_rows = np.concatenate([2 * Nc.col, 2 * Nc.col + 1, 2 * nn + np.arange(len(mcons))])
@@ -615,51 +687,69 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
         S_vals = np.concatenate([S_vals, Rc.data])
     keep = np.concatenate([keep_n, np.ones(len(mcons), bool)])
     S = sp.csr_matrix((S_vals, (S_rows, S_cols)), shape=(2 * nn + len(mcons), 3 * n))[keep]
+    return S, keep
 
-    # the FEM: forces of the weighted zone, and of each Gauss point's correction
-    ez = np.flatnonzero(zone)
-    dofs = (2 * conn[:, :, None] + np.arange(2)).reshape(len(conn), 2 * nen)
+
+def _fem_columns(B, D, V, gauss_weight, ez, dofs, nn, n_moments, keep
+                 ) -> tuple[list[np.ndarray], list[sp.csr_matrix]]:
+    """For each unit strain: the weighted FEM's forces on the kept rows, and the matrix of
+    the forces of a unit symmetric correction at each Gauss point of the elements ``ez``
+    (six unknowns a point, in units of ``D[0, 0]``)."""
+    ng = B.shape[1]
     nF = len(ez) * ng * 6
     fem_rows, AF = [], []
     for eps in _STRAINS:
         f_el = np.einsum("egia,ij,j,eg->ea", B, D, eps, V * gauss_weight)
         f = np.zeros(2 * nn)
         np.add.at(f, dofs, f_el)
-        fem_rows.append(np.concatenate([-f, np.zeros(len(mcons))])[keep])
+        fem_rows.append(np.concatenate([-f, np.zeros(n_moments)])[keep])
         g = np.einsum("egia,mij,j,eg->egma", B[ez], _SYM, eps, V[ez])
         rows = np.broadcast_to(dofs[ez][:, None, None, :], g.shape)
         cols = np.broadcast_to(np.arange(nF).reshape(len(ez), ng, 6)[..., None], g.shape)
         M = sp.csr_matrix((-g.ravel(), (rows.ravel(), cols.ravel())),
-                          shape=(2 * nn + len(mcons), nF)).tocsr()[keep]
+                          shape=(2 * nn + n_moments, nF)).tocsr()[keep]
         AF.append(M * float(D[0, 0]))  # unknowns in units of the FEM's modulus
+    return fem_rows, AF
 
-    # weights of the minimum-norm step: relative to each part's share
-    gwz = gauss_weight[ez].ravel()
-    wF = np.repeat(gwz + 1e-2, 6) ** 2
-    wB = 0.1 * (alpha0[adjustable] + 1e-2) ** 2
-    nB = len(adjustable)
-    blocks = [(0, nF), (nF, nF + nB)]
-    # the residual is linear in the unknowns: its columns for the bond weights
-    units = [_affine(x0, eps) for eps in _STRAINS]
-    A = sp.hstack([sp.vstack(AF), sp.vstack([
-        S @ (-(Bn.T @ sp.diags(kn * (Bn @ u)) + Bt.T @ sp.diags(kt * (Bt @ u)))).tocsc()[
-            :, adjustable] for u in units])]).tocsr()
 
-    def solve(W):
-        """Minimum-norm steps (a second one for round-off): (alpha, xF, first, last)."""
-        alpha = alpha0.copy()
+class _MinNorm:
+    """Minimum-norm steps on the residual ``r(alpha, x_F)`` of the three unit strains at
+    the balanced rows: ``r = S (-K_D(alpha) u) + f_F + A_F x_F``, linear in the unknowns
+    with the matrix ``A`` [rows, nF + nB] (FE corrections, then the adjustable bonds'
+    weights)."""
+
+    def __init__(self, A, S, AF, fem_rows, Bn, Bt, kn, kt, units, alpha0, adjustable, nF,
+                 fscale, max_iter):
+        self.A, self.S, self.AF, self.fem_rows = A, S, AF, fem_rows
+        self.Bn, self.Bt, self.kn, self.kt, self.units = Bn, Bt, kn, kt, units
+        self.alpha0, self.adjustable, self.nF = alpha0, adjustable, nF
+        self.nB = len(adjustable)
+        self.fscale, self.max_iter = fscale, max_iter
+
+    def residual(self, alpha: np.ndarray, xF: np.ndarray) -> np.ndarray:
+        """The residual of the three unit strains, stacked."""
+        Bn, Bt = self.Bn, self.Bt
+        KD = (Bn.T @ sp.diags(self.kn * alpha) @ Bn
+              + Bt.T @ sp.diags(self.kt * alpha) @ Bt).tocsc()
+        return np.concatenate([self.S @ (-(KD @ u)) + self.fem_rows[k] + self.AF[k] @ xF
+                               for k, u in enumerate(self.units)])
+
+    def solve(self, W: np.ndarray):
+        """Minimum-norm steps with unknown weights ``W`` (a second one for round-off):
+        ``(alpha, xF, first, last)``, the best iterate and its residual, relative to a
+        bond's force, with the first one's."""
+        A, nF = self.A, self.nF
+        alpha = self.alpha0.copy()
         xF = np.zeros(nF)
         first = last = np.inf
         best = (alpha.copy(), xF.copy(), np.inf)
         cn = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
-        for lo, hi in blocks:
+        for lo, hi in ((0, nF), (nF, nF + self.nB)):
             if hi > lo:
                 cn[lo:hi] = max(float(np.median(cn[lo:hi])), 1e-300)
-        for _ in range(max_iter + 1):
-            KD = (Bn.T @ sp.diags(kn * alpha) @ Bn + Bt.T @ sp.diags(kt * alpha) @ Bt).tocsc()
-            r = np.concatenate([S @ (-(KD @ u)) + fem_rows[k] + AF[k] @ xF
-                                for k, u in enumerate(units)])
-            before, last = last, float(np.abs(r).max()) / fscale
+        for _ in range(self.max_iter + 1):
+            r = self.residual(alpha, xF)
+            before, last = last, float(np.abs(r).max()) / self.fscale
             if first == np.inf:
                 first = last
             if last < best[2]:
@@ -676,14 +766,20 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
             y = spsolve(AA + mu * sp.identity(AA.shape[0], format="csc"), -r)
             dx = scale * (An.T @ y)
             xF += dx[:nF]
-            alpha[adjustable] += dx[nF:nF + nB]
+            alpha[self.adjustable] += dx[nF:nF + self.nB]
         return best[0], best[1], first, best[2]
 
-    # the minimum-norm correction may soften a Gauss point of small FEM weight below zero
-    # or a bond of small weight to nothing: those unknowns are made dearer, and again
+
+def _stable_correction(steps: _MinNorm, wF, wB, attempts, fem, Bn, Bt, kn, kt, tied, tie,
+                       n, nn, n_elements, rotation_tie) -> Consistency:
+    """Attempts of :meth:`_MinNorm.solve` until the correction keeps both parts stable:
+    the minimum-norm correction may soften a Gauss point of small FEM weight below zero
+    or a bond of small weight to nothing, and those unknowns are made dearer, and again."""
+    B, V, D, gauss_weight, dofs, ez, ng = fem
+    alpha0, adjustable, nB = steps.alpha0, steps.adjustable, steps.nB
     why = ""
     for _ in range(attempts):
-        alpha, xF, first, last = solve(np.concatenate([wF, wB]))
+        alpha, xF, first, last = steps.solve(np.concatenate([wF, wB]))
         if first < 1e-10:
             return Consistency(alpha0, None, first, last, False,
                                f"overlap: the bridging weights are consistent as they are "
@@ -692,7 +788,7 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
         if not (last < 1e-6 * first or last < 1e-10):
             why = f"residual {first:.2e} -> {last:.2e} of a bond force"
             break
-        extra = np.zeros((len(conn), ng, 3, 3))
+        extra = np.zeros((n_elements, ng, 3, 3))
         extra[ez] = np.einsum("egm,mij->egij", xF.reshape(len(ez), ng, 6), _SYM) * float(
             D[0, 0])
         d_min = np.linalg.eigvalsh(gauss_weight[ez][..., None, None] * D + extra[ez]).min(
@@ -714,8 +810,8 @@ def affine_consistency(x0: np.ndarray, radius: np.ndarray, bonds_i: np.ndarray,
             break
         wF = wF * np.repeat(np.where(soft_g.ravel(), 0.01, 1.0), 6)
         wB = wB * np.where(weak_b, 0.01, 1.0)
-    return unchanged(f"overlap: no consistent bridging weights found that keep both parts "
-                     f"stable ({why}); the weights are left as they are")
+    return _unchanged(alpha0, f"overlap: no consistent bridging weights found that keep "
+                              f"both parts stable ({why}); the weights are left as they are")
 
 
 def _stable(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, dofs, n, nn,

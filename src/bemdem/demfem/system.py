@@ -33,7 +33,6 @@ from scipy.sparse.linalg import splu
 from bemdem.dem.simulation import Simulation
 from bemdem.demfem import _kernels as K
 from bemdem.errors import ModelError, SolverError
-from bemdem.fem import _kernels as FK
 from bemdem.fem.explicit import FemModel
 
 __all__ = ["DemFemSystem"]
@@ -283,6 +282,82 @@ class DemFemSystem:
         self._fc_m -= mu[2 * k:] / dt
         self._fc_n += fn.reshape(-1, 2) / dt
 
+    # ------------------------------------------------------------------ state
+    def save_state(self) -> dict[str, np.ndarray]:
+        """Copies of everything that changes while the system runs.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Flat keys, ready for ``numpy.savez``: the DEM's
+            (:meth:`Simulation.save_state <bemdem.dem.simulation.Simulation.save_state>`:
+            ``discs.u``, ``bonds.ft``, ``contacts.ft``, ``sim.time``, ``sim.steps``,
+            ``sim.work``, ...), the FEM zone's under ``fem.`` (``fem.u``, ``fem.v``,
+            ``fem.f0``, ``fem.sigma0``, ``fem.fix``, ``fem.vpres``, ``fem.f_ext``,
+            ``fem.time``; :meth:`FemModel.save_state
+            <bemdem.fem.explicit.FemModel.save_state>`), and the system's held loads and
+            tie forces ``system.base_p``, ``system.base_n``, ``system.fc_p``,
+            ``system.fc_n``, ``system.fc_m`` (the last step's constraint forces on the
+            tied particles, the nodes and the tied rotations: the next step's
+            predictor), the FE nodes a prescribed motion moves ``system.moving_n`` and
+            the last load factor ``system.last_scale``.
+        """
+        out = self.sim.save_state()
+        out.update({f"fem.{k}": v for k, v in self.fem.save_state().items()})
+        out["system.base_p"] = self.base_p.copy()
+        out["system.base_n"] = self.base_n.copy()
+        out["system.fc_p"] = self._fc_p.copy()
+        out["system.fc_n"] = self._fc_n.copy()
+        out["system.fc_m"] = self._fc_m.copy()
+        moving = getattr(self, "_moving_n", None)
+        out["system.moving_n"] = (np.zeros(self.fem.u.shape, bool) if moving is None
+                                  else moving.copy())
+        out["system.last_scale"] = np.array(self._last_scale)
+        return out
+
+    def restore_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Put back a state from :meth:`save_state` into a system built from the same model.
+
+        Arrays are copied in (C-contiguous, of this system's dtypes) and the DEM's
+        neighbour list is rebuilt; the system then continues as the saved one did, to
+        round-off.  ``system.fc_m`` may be missing (a state saved without a rotation
+        tie's moments: none were accumulated), and so may the entries of the prescribed
+        motion and the load factor.
+
+        Parameters
+        ----------
+        arrays : dict of str to ndarray
+            As returned by :meth:`save_state` (or loaded back from ``numpy.savez``).
+
+        Raises
+        ------
+        ModelError
+            An array whose shape does not fit this system.
+        """
+        def put(current, key):
+            new = np.ascontiguousarray(arrays[key], dtype=current.dtype)
+            if new.shape != current.shape:
+                raise ModelError(f"restore_state: '{key}' has shape {new.shape}, the model "
+                                 f"{current.shape} (a state saved from another model?)")
+            return new
+
+        self.fem.restore_state({k[len("fem."):]: v for k, v in arrays.items()
+                                if k.startswith("fem.")})
+        self.base_p = put(self.base_p, "system.base_p")
+        self.base_n = put(self.base_n, "system.base_n")
+        self._fc_p = put(self._fc_p, "system.fc_p")
+        self._fc_n = put(self._fc_n, "system.fc_n")
+        if "system.fc_m" in arrays:
+            self._fc_m = put(self._fc_m, "system.fc_m")
+        else:
+            self._fc_m = np.zeros_like(self._fc_m)
+        if "system.moving_n" in arrays:
+            moving = np.asarray(arrays["system.moving_n"], bool)
+            self._moving_n = moving.copy() if moving.any() else None
+        if "system.last_scale" in arrays:
+            self._last_scale = float(np.asarray(arrays["system.last_scale"]))
+        self.sim.restore_state(arrays)
+
     # ------------------------------------------------------------------ stepping
     @property
     def time(self) -> float:
@@ -340,12 +415,7 @@ class DemFemSystem:
             for ids, F0, Kc in self.operators:
                 K.boundary_operator(ids, F0, Kc, fem.u, s, fem.f_add)
             sim.step(1, load=s, check_every=1 << 30, check_end=(k + 1) % 200 == 0)
-            FK.element_forces(fem.Ke, fem.mesh.elements, fem.u, fem._fe)
-            FK.gather_nodal(fem._fe, fem._ptr, fem._slot, fem.f_int)
-            fem.f_int += fem.f0
-            FK.step(fem.u, fem.v, fem.mass, fem.fix, fem.vpres, fem.f_ext, s, fem.f_int,
-                    fem.f_add, fem.alpha, fem.dt)
-            fem.time += fem.dt
+            fem.step(1, scale=s, check_finite=False)
             if lagrange and self.R is not None:
                 self._project_rotation()
             elif lagrange:
@@ -357,7 +427,7 @@ class DemFemSystem:
                 K.apply_impulses(mu, self.tied, self._ptr, self._idx, self._val,
                                  self._inv_mp, self._inv_mn, self.dt, d.v, d.u, fem.v, fem.u,
                                  self._fc_p, self._fc_n)
-        sim._check_finite()
+        sim.check_finite()
         if not np.all(np.isfinite(fem.u)):
             raise SolverError(f"the FEM zone diverged by t = {sim.time:.6g} s; the state "
                               "reached is kept")
@@ -438,8 +508,8 @@ class DemFemSystem:
         free_p = ~(d.fix[:, :2].astype(bool).all(axis=1))
         free_n = ~self.fem.fix.all(axis=1)
         res = np.concatenate([np.hypot(*r_p[free_p].T), np.hypot(*r_n[free_n].T)])
-        mags = np.concatenate([np.linalg.norm(self.sim._bf, axis=1),
-                               np.linalg.norm(self.sim._cf, axis=1)])
+        mags = np.concatenate([np.linalg.norm(self.sim.bond_forces, axis=1),
+                               np.linalg.norm(self.sim.contact_forces, axis=1)])
         mags = mags[mags > 0]
         mean_res = float(res.mean()) if res.size else 0.0
         if mags.size == 0:
@@ -455,6 +525,6 @@ class DemFemSystem:
             "external_work": float(sim.work.sum()),
             "unbalanced_ratio": self.unbalanced_ratio(),
             "bonds": sim.bonds.counts(),
-            "contacts": int(np.count_nonzero(np.any(sim._cf != 0, axis=1))),
+            "contacts": int(np.count_nonzero(np.any(sim.contact_forces != 0, axis=1))),
             "max_tie_gap": float(np.abs(self.gaps()).max(initial=0.0)),
         }

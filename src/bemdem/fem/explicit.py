@@ -19,7 +19,7 @@ from bemdem.errors import ModelError, SolverError
 from bemdem.fem import _kernels as K
 from bemdem.fem.mesh import FemMesh
 
-__all__ = ["FemModel", "d_matrix", "gauss_points"]
+__all__ = ["FemModel", "b_matrices", "d_matrix", "gauss_points"]
 
 _GP = np.array([-1.0, 1.0]) / np.sqrt(3.0)
 
@@ -31,9 +31,26 @@ def d_matrix(material: Elastic) -> np.ndarray:
     return np.array([[lam + 2 * G, lam, 0.0], [lam, lam + 2 * G, 0.0], [0.0, 0.0, G]])
 
 
-def _b_matrices(mesh: FemMesh, points) -> tuple[np.ndarray, np.ndarray]:
-    """Strain-displacement matrices ``B`` [e, g, 3, 2 nen] and ``det J`` [e, g] at the
-    local points [(xi, eta), ...] (ignored for tri3, whose strain is constant)."""
+def b_matrices(mesh: FemMesh, points) -> tuple[np.ndarray, np.ndarray]:
+    """Strain-displacement matrices of every element at local points.
+
+    ``eps = B u_e`` with ``eps = (eps_xx, eps_yy, gamma_xy)`` and ``u_e`` the element's
+    nodal displacements ``(u_x1, u_y1, u_x2, ...)``; ``B`` holds the shape functions'
+    Cartesian derivatives ``dN_a/dx = J^-1 dN_a/dxi`` (Hughes 2000, section 3.5).
+
+    Parameters
+    ----------
+    mesh : FemMesh
+    points : sequence of (xi, eta)
+        Local points (quad4: in ``[-1, 1]^2``; ignored for tri3, whose strain is
+        constant).
+
+    Returns
+    -------
+    B : [e, g, 3, 2 nen] float64
+    detJ : [e, g] float64
+        Jacobian determinant of the element map at each point (tri3: the area).
+    """
     xe = mesh.nodes[mesh.elements]  # [e, nen, 2]
     if mesh.kind == "quad4":
         pts = np.asarray(points, float)
@@ -124,7 +141,7 @@ class FemModel:
         self.Ke = self._stiffness(gauss, gw)
         if extra_d is not None:
             extra_d = np.asarray(extra_d, float)
-            B, detJ = _b_matrices(mesh, gauss)
+            B, detJ = b_matrices(mesh, gauss)
             if extra_d.shape != B.shape[:2] + (3, 3):
                 raise ModelError(f"extra_d has shape {extra_d.shape}, expected "
                                  f"{B.shape[:2] + (3, 3)}")
@@ -166,7 +183,7 @@ class FemModel:
     def _stiffness(self, gauss, gw) -> np.ndarray:
         """``K_e = sum_g w_g B^T D B det J t`` for every element at once [e, 2 nen, 2 nen]
         (``w_g`` the bridging weight at the Gauss point, 1 without an overlap)."""
-        B, detJ = _b_matrices(self.mesh, gauss)
+        B, detJ = b_matrices(self.mesh, gauss)
         return np.einsum("egki,kl,eglj,eg->eij", B, self.D, B, detJ * gw) * self.thickness
 
     def _critical_step(self) -> float:
@@ -204,6 +221,36 @@ class FemModel:
         self.u[:] = 0.0
         self.v[:] = 0.0
 
+    #: the arrays of the state (:meth:`save_state`)
+    STATE = ("u", "v", "f0", "sigma0", "fix", "vpres", "f_ext")
+
+    def save_state(self) -> dict[str, np.ndarray]:
+        """Copies of everything that changes while the model runs: the arrays named in
+        :attr:`STATE` under their names and the clock as ``time`` (a 0-d array).
+
+        ``f_int`` and ``f_add`` are left out: each step forms them afresh."""
+        out = {a: getattr(self, a).copy() for a in self.STATE}
+        out["time"] = np.array(self.time)
+        return out
+
+    def restore_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Put back a state from :meth:`save_state` of a model on the same mesh (arrays
+        copied in, C-contiguous, of this model's dtypes).
+
+        Raises
+        ------
+        ModelError
+            An array whose shape does not fit this model.
+        """
+        for a in self.STATE:
+            cur = getattr(self, a)
+            new = np.ascontiguousarray(arrays[a], dtype=cur.dtype)
+            if new.shape != cur.shape:
+                raise ModelError(f"restore_state: FEM '{a}' has shape {new.shape}, the model "
+                                 f"{cur.shape} (a state saved from another model?)")
+            setattr(self, a, new)
+        self.time = float(np.asarray(arrays["time"]))
+
     def internal_forces(self, u: np.ndarray | None = None) -> np.ndarray:
         """Assembled elastic part ``K u`` [n, 2] of the internal forces (``f0`` apart)."""
         u = self.u if u is None else np.ascontiguousarray(u, float)
@@ -240,19 +287,35 @@ class FemModel:
         out = np.empty((len(elements), 3))
         for k, (e, nat) in enumerate(zip(elements, np.asarray(local, float), strict=True)):
             one = FemMesh(self.mesh.nodes, self.mesh.elements[e:e + 1], self.mesh.kind)
-            B, _ = _b_matrices(one, [tuple(nat)])
+            B, _ = b_matrices(one, [tuple(nat)])
             out[k] = self.sigma0[e] + self.D @ B[0, 0] @ self.u[self.mesh.elements[e]].ravel()
         return out
 
     def stresses(self) -> np.ndarray:
         """Element stresses [e, 3] (xx, yy, xy) at the element centres, with the initial
         stress."""
-        B, _ = _b_matrices(self.mesh, [(0.0, 0.0)])
+        B, _ = b_matrices(self.mesh, [(0.0, 0.0)])
         ue = self.u[self.mesh.elements].reshape(len(self.mesh.elements), -1)
         return self.sigma0 + np.einsum("kl,eli,ei->ek", self.D, B[:, 0], ue)
 
-    def step(self, n: int = 1, scale: float = 1.0) -> None:
-        """Advance ``n`` central-difference steps; non-finite results stop with a message."""
+    def step(self, n: int = 1, scale: float = 1.0, check_finite: bool = True) -> None:
+        """Advance ``n`` central-difference steps.
+
+        Parameters
+        ----------
+        n : int
+            Number of steps.
+        scale : float
+            Load factor on ``f_ext`` (``f_add`` and ``f0`` are not scaled).
+        check_finite : bool
+            Check the displacements after the last step (a caller stepping one step at
+            a time checks itself, less often).
+
+        Raises
+        ------
+        SolverError
+            A non-finite displacement after the steps (``check_finite`` true).
+        """
         for _ in range(n):
             K.element_forces(self.Ke, self.mesh.elements, self.u, self._fe)
             K.gather_nodal(self._fe, self._ptr, self._slot, self.f_int)
@@ -260,6 +323,6 @@ class FemModel:
             K.step(self.u, self.v, self.mass, self.fix, self.vpres, self.f_ext, scale,
                    self.f_int, self.f_add, self.alpha, self.dt)
             self.time += self.dt
-        if not np.all(np.isfinite(self.u)):
+        if check_finite and not np.all(np.isfinite(self.u)):
             node = int(np.flatnonzero(~np.isfinite(self.u).all(axis=1))[0])
             raise SolverError(f"FEM zone diverged by t = {self.time:.6g} s at node {node}")

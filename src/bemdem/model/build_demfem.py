@@ -17,12 +17,13 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bemdem.dem.bonds import Bonds
+from bemdem.dem.bonds import Bonds, ContactLaw
 from bemdem.dem.calibrate import Calibration
 from bemdem.dem.packing import Packing, Region2D, mean_coordination
 from bemdem.dem.simulation import Damping
 from bemdem.dem.state import Discs
 from bemdem.demfem import Bridging, DemFemSystem, weighted_system
+from bemdem.demfem.aligned import aligned_zone
 from bemdem.demfem.insitu import (
     Excavation,
     excavate,
@@ -32,7 +33,7 @@ from bemdem.demfem.insitu import (
     strain_of,
     wall_offset,
 )
-from bemdem.demfem.overlap import boundary_pieces, end_pieces
+from bemdem.demfem.overlap import boundary_pieces
 from bemdem.elastic import Elastic
 from bemdem.errors import ModelError
 from bemdem.fem.mesh import (
@@ -97,7 +98,7 @@ class DemFemSetup:
         from bemdem.bem.interior import INSIDE, ON_BOUNDARY, OUTSIDE
 
         p = np.atleast_2d(np.asarray(points, float))
-        tol = 1e-9 * max(self.dem_region._scale(), self.fem_region._scale())
+        tol = 1e-9 * max(self.dem_region.scale(), self.fem_region.scale())
         strict = (self.dem_region.contains(p, margin=tol)
                   | self.fem_region.contains(p, margin=tol))
         near = self.contains(p)
@@ -169,160 +170,19 @@ def _fem_zone(spec: DemFemSubdomain, label: str, divisions: dict | None):
 
 def _aligned_zone(spec: DemFemSubdomain, label: str, pk: Packing, dem_region: Region2D,
                   divisions: dict | None):
-    """A rectangular FEM zone over a lattice, meshed with its element rows on the rows of
-    discs across the overlap.
-
-    The weighted DEM and the weighted FEM pass the same forces through the tie under a
-    uniform strain when each element row holds whole rows of discs (measured: 1e-11 of
-    the displacement aligned, 0.1 to 0.3% with the rows cutting the elements).  So when
-    the FEM zone is a rectangle (of any orientation) whose end inside the discs is
-    parallel to rows of the lattice (rows of disc centres at least a radius apart: a
-    square lattice's along its axes and diagonals, a hexagonal one's along its three
-    directions and the three between them), that end moves to the nearest boundary
-    between two rows (it is no physical boundary), each row of elements across the
-    overlap holds one row of discs at its middle (two rows per element read 1e-4 off:
-    the 2 x 2 Gauss rule is then not what the discs sample), and the rest of the zone, up
-    to its outer edge, is cut into rows of about ``size``.  (A square lattice at 45
-    degrees to an overlap meshed as given has no stable consistent weights.)  Returns
-    ``(fem spec, mesh, note)``, or None when this does not apply (then the zone is meshed
-    as given).
-    """
-    f = spec.fem
-    if (f.boundary is None or f.boundary.polygon is None or f.boundary.holes
-            or len(f.boundary.polygon) != 4 or pk.kind not in ("square", "hexagonal")):
+    """The FEM zone of ``spec`` meshed in register with the lattice
+    (:func:`bemdem.demfem.aligned.aligned_zone`): ``(fem spec, mesh, note)``, or None when
+    that does not apply (then the zone is meshed as given)."""
+    b = spec.fem.boundary
+    if b is None or b.polygon is None or b.holes:
         return None
-    poly = np.asarray(f.boundary.polygon, float)
-    sides = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
-    vec = sides[:, 1] - sides[:, 0]
-    length = np.linalg.norm(vec, axis=1)
-    scale = float(length.max())
-    tol = 1e-6 * scale  # coordinates typed into a model file are rounded
-    if length.min() <= tol:
+    zone = aligned_zone(np.asarray(b.polygon, float), b.edge_names(), float(spec.fem.size),
+                        spec.fem.element, pk.positions, pk.radii, pk.kind, dem_region,
+                        divisions)
+    if zone is None:
         return None
-    unit = vec / length[:, None]
-    if np.abs(np.einsum("ij,ij->i", unit, np.roll(unit, -1, axis=0))).max() > 1e-5:
-        return None  # not a rectangle
-    names = f.boundary.edge_names()
-    r = float(pk.radii.min())
-    ends = np.flatnonzero(end_pieces(sides, Region2D(poly), dem_region,
-                                     2.0 * float(pk.radii.max()), tol))
-    if len(ends) != 1:
-        return None
-    k = int(ends[0])
-    a = poly[k]
-    e1 = unit[k]
-    e2 = np.array([-e1[1], e1[0]])
-    if float((poly.mean(axis=0) - a) @ e2) < 0:
-        e2 = -e2  # into the zone
-    width = float(length[k])
-    y_far = float(((poly - a) @ e2).max())
-    t = np.sort((pk.positions - a) @ e2)
-    cut = np.flatnonzero(np.diff(t) > 1e-3 * r)
-    groups = np.split(t, cut + 1)
-    rows = np.array([g.mean() for g in groups])
-    if len(rows) < 2 or np.diff(rows).min() < 0.95 * r:
-        # no rows along the end, or only a minor direction's, a square lattice's at
-        # atan(1/3) or atan(2/3) (rows 0.63 r and 0.55 r apart): laid on those, the
-        # consistency correction is not found (measured), on the mesh as given it is
-        return None
-    sp = float(np.median(np.diff(rows)))
-    bounds = np.concatenate([[rows[0] - sp / 2], 0.5 * (rows[1:] + rows[:-1]),
-                             [rows[-1] + sp / 2]])
-    # the end may move by up to half a row spacing either way, the zone staying non-empty
-    ok = (np.abs(bounds) <= 0.5 * sp + tol) & (bounds < y_far - tol)
-    if not np.any(ok):
-        return None
-    cand = bounds[ok]
-    y_new = float(cand[np.argmin(np.abs(cand))])
-    front = rows[-1] + sp / 2
-    if y_new >= front - tol:
-        return None  # no row of discs would lie in the overlap: leave it as given
-    levels = [y_new]  # one disc row per element row: at the rows' Gauss-symmetric middle
-    while True:
-        nxt = levels[-1] + sp
-        if nxt > front + tol or nxt >= y_far - tol:
-            break
-        levels.append(nxt)
-    rest = y_far - levels[-1]
-    n_rest = max(1, int(np.ceil(rest / float(f.size) - 1e-9)))
-    levels += list(levels[-1] + rest * np.arange(1, n_rest + 1) / n_rest)
-    ys = np.array(levels)
-    along = [j for j in range(4) if abs(float(vec[j] @ e2)) <= tol]
-    div = divisions or {}
-    counts = {int(div[names[j]]) for j in along if names[j] in div}
-    if len(counts) > 1:
-        return None
-    nx = counts.pop() if counts else max(1, int(np.ceil(width / float(f.size) - 1e-9)))
-    cols = np.linspace(0.0, 1.0, nx + 1)
-    columns = None if counts else _lattice_columns(pk.positions, a, e1, e2, rows, width,
-                                                   float(f.size), r)
-    if columns is not None:
-        cols = columns / width
-        nx = len(cols) - 1
-    # bilinear over the zone's own corners (the end moved), so that the nodes of its
-    # edges lie on them whatever the rounding of the corners' coordinates
-    c00, c10 = a + y_new * e2, poly[(k + 1) % 4] + y_new * e2
-    c11, c01 = poly[(k + 2) % 4], poly[(k + 3) % 4]
-    xi, eta = np.meshgrid(cols, (ys - y_new) / (ys[-1] - y_new))
-    xi, eta = xi.ravel()[:, None], eta.ravel()[:, None]
-    nodes = ((1 - xi) * (1 - eta) * c00 + xi * (1 - eta) * c10 + xi * eta * c11
-             + (1 - xi) * eta * c01)
-    ids = np.arange(len(nodes)).reshape(len(ys), nx + 1)
-    q = np.column_stack([ids[:-1, :-1].ravel(), ids[:-1, 1:].ravel(), ids[1:, 1:].ravel(),
-                         ids[1:, :-1].ravel()])
-    if e1[0] * e2[1] - e1[1] * e2[0] < 0:
-        q = q[:, ::-1]  # counter-clockwise in x, y
-    if f.element == "tri3":
-        q = np.vstack([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
-    mesh = FemMesh(nodes, q, f.element)
-    new_poly = poly.copy()
-    on_end = np.abs((poly - a) @ e2) <= tol
-    new_poly[on_end] += y_new * e2
-    spec_fem = f.boundary.model_copy(update={"polygon": [tuple(p) for p in new_poly]})
-    note = (f"{label}.fem: element rows laid on the rows of discs across the overlap "
-            f"(1 disc row per element row of {sp:.4g} m"
-            + (f"; element columns on the lattice's columns, {columns[2] - columns[1]:.4g} m"
-               if columns is not None and len(columns) > 3 else "") + ")"
-            + (f"; the FEM zone's end moved by {y_new:.4g} m, between two rows of discs"
-               if abs(y_new) > tol else ""))
-    return spec_fem, mesh, note
-
-
-def _lattice_columns(positions, a, e1, e2, rows, width: float, size: float, r: float):
-    """Element column edges [m + 1] (0 to ``width`` along ``e1``) on a lattice whose rows
-    along the overlap are in register (their discs one above the other: a square lattice
-    along its axes), or None (rows offset by half a pitch, or too few discs).
-
-    Each column holds ``round(size / pitch)`` columns of discs, its edges halfway between
-    two; the two end columns take the rest (half to one and a half columns wide).  Elements
-    finer than three quarters of the pitch are left as asked.
-    Where the element columns do not match the lattice's, no correction of the weights can
-    be found (its bonds along the rows reach none of the fields a symmetric FE correction
-    misses: measured 6e-6 to 3e-4 off for elements of 1.2 to 1.8 diameters)."""
-    rel = positions - a
-    t = rel @ e2
-    s = rel @ e1
-    near = np.abs(t[:, None] - rows[None, :2]) < 1e-3 * r
-    if near.sum() < 6 or not near[:, 0].any() or not near[:, 1].any():
-        return None
-    s0, s1 = np.sort(s[near[:, 0]]), np.sort(s[near[:, 1]])
-    if len(s0) < 3:
-        return None
-    pitch = float(np.median(np.diff(s0)))
-    if not pitch > 0.95 * r:
-        return None
-    phase = (s1 - s0[0]) / pitch
-    if np.abs(phase - np.round(phase)).max() > 1e-3:
-        return None  # the next row is offset: the lattice has no columns across the rows
-    if size < 0.75 * pitch:
-        return None  # finer elements than the discs: left as asked (the cell tie's case)
-    w = pitch * max(1, int(round(size / pitch)))
-    k0 = np.ceil((0.5 * w - (s0[0] + 0.5 * pitch)) / w)
-    k1 = np.floor((width - 0.5 * w - (s0[0] + 0.5 * pitch)) / w)
-    if k1 < k0:
-        return None
-    inner = s0[0] + 0.5 * pitch + w * np.arange(k0, k1 + 1)
-    return np.concatenate([[0.0], inner, [width]])
+    spec_fem = b.model_copy(update={"polygon": [tuple(p) for p in zone.polygon]})
+    return spec_fem, zone.mesh, f"{label}.fem: {zone.note}"
 
 
 def _matched(pk: Packing, bonds: Bonds, sigma0, dem_region: Region2D,
@@ -361,7 +221,7 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
     from dataclasses import replace
 
     opening = _opening(spec, label)
-    scale = dem_region._scale()
+    scale = dem_region.scale()
     ring = boundary_pieces(opening, 0.004 * scale)[:, 0]
     outside = ~dem_region.contains(ring, margin=1e-9 * scale)
     if np.any(outside):
@@ -407,7 +267,7 @@ def _flush_note(bridging: Bridging, pk: Packing, label: str) -> str | None:
     t = pieces[:, 1] - pieces[:, 0]
     mid = pieces.mean(axis=1)
     side = (np.abs(t[:, 0]) <= 1e-9 * np.linalg.norm(t, axis=1)) & \
-        dem.contains(mid, margin=-bridging._tol) & ~bridging.is_fem_end(pieces)
+        dem.contains(mid, margin=-bridging.tol) & ~bridging.is_fem_end(pieces)
     if not side.any():
         return None
     _, i = cKDTree(pk.positions).query(mid[side])
@@ -530,71 +390,161 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
         raise ModelError(f"materials.{spec.material}.density: a dem_fem subdomain needs a "
                          "density")
     t = float(model.thickness)
-    dem_region, dem_edge_geo = region_edges(spec.dem.region, f"{label}.dem.region")
-    origin = None
-    if spec.excavation is not None:
-        # a lattice point at the opening's centre: the discs then have the opening's
-        # symmetries (crown and invert, the two springlines see the same wall)
-        origin = tuple(_opening(spec, label).outer.mean(axis=0)) \
-            if spec.excavation.circle is None else tuple(spec.excavation.circle.center)
-    pk, cal, bonds, law, cell, pk_notes = pack_and_bond(
-        model, spec.material, dem_region, spec.dem.packing, spec.dem.bonds, f"{label}.dem",
-        origin=origin)
-    aligned = _aligned_zone(spec, label, pk, dem_region, divisions)
-    if aligned is not None:
-        spec_fem, mesh, note = aligned
-        fem_region, fem_edge_geo = region_edges(spec_fem, f"{label}.fem.boundary")
-        pk_notes.append(note)
-    else:
-        mesh, fem_region, fem_edge_geo = _fem_zone(spec, label, divisions)
-    try:
-        bridging = Bridging(dem_region, fem_region, spec.overlap.weighting,
-                            spacing=0.25 * float(min(pk.radii.min(), spec.fem.size or np.inf)),
-                            particles=(pk.positions, pk.radii))
-    except ModelError as exc:
-        raise ModelError(f"{label}.overlap: {exc}") from None
-    flush = _flush_note(bridging, pk, label)
-    if flush:
-        pk_notes.append(flush)
+    p = _Parts.build(model, spec, label, divisions)
+    pk, bonds, bridging, mesh, pk_notes = p.pk, p.bonds, p.bridging, p.mesh, p.notes
     elastic = Elastic(float(mat.E), float(mat.nu), model.plane)
-    sigma0 = np.array([float(model.insitu_stress.sxx), float(model.insitu_stress.syy),
-                       float(model.insitu_stress.sxy)])
-    strain0 = strain_of(sigma0, elastic)
-    strain_dem, relaxed = strain0, None
-    if np.any(sigma0 != 0) and pk.kind == "random":
-        strain_dem, relaxed = _matched(pk, bonds, sigma0, dem_region, bridging)
-        fmt = ", ".join  # (eps_xx, eps_yy, gamma_xy) to 4 digits
-        pk_notes.append(f"{label}.dem: the random packing's pre-strain set to "
-                        f"({fmt(f'{v:.4g}' for v in strain_dem)}) where D^-1 sigma_0 is "
-                        f"({fmt(f'{v:.4g}' for v in strain0)}), so that its relaxed state "
-                        "has the mean stress sigma_0")
+    sigma0, strain_dem, relaxed = _insitu_strain(model, label, elastic, p)
     exc = None
     if spec.excavation is not None:
-        pk, bonds, exc = _excavate(spec, label, pk, bonds, dem_region, fem_region, bridging,
-                                   strain_dem, relaxed)
+        pk, bonds, exc = _excavate(spec, label, pk, bonds, p.dem_region, p.fem_region,
+                                   bridging, strain_dem, relaxed)
     pos, r = pk.positions, pk.radii
     rmax = float(r.max())
     discs = Discs.from_packing(pos, r, float(mat.density), t)
     n_real = discs.n
-    in_fem = bridging.in_fem(pos)
-    alpha = bridging.alpha(pos)
+    dem_edges, by_name, fem_edges, fem_by_name = _edge_sets(p, pos, r, rmax, label)
+    loads = _apply_conditions(spec, label, mesh, bridging, discs, pos, r, rmax, by_name,
+                              fem_by_name, t)
+    fmask, ftarget, f_nodes, (anchor_ids, anchor_feet, anchor_disp) = loads
+    if anchor_ids:
+        ids = np.concatenate(anchor_ids)
+        feet = np.concatenate(anchor_feet)
+        disp = np.concatenate(anchor_disp)
+        ids, first = np.unique(ids, return_index=True)
+        feet, disp = feet[first], disp[first]
+        discs, bonds = _anchor(discs, bonds, ids, feet, np.isnan(disp))
+    n_all = discs.n
+    dmask, dtarget = np.zeros((n_all, 2), bool), np.zeros((n_all, 2))
+    if anchor_ids:
+        a_rows = n_real + np.arange(len(ids))
+        dmask[a_rows] = ~np.isnan(disp)
+        dtarget[a_rows] = np.nan_to_num(disp)
+    damping = Damping(spec.dem.damping.kind, float(spec.dem.damping.coefficient))
+    try:
+        system = weighted_system(
+            discs, bonds, p.law, damping, mesh, elastic, float(mat.density), bridging,
+            spec.overlap.constraint, float(spec.overlap.penalty),
+            dt=spec.time_step.dt, safety=float(spec.time_step.safety),
+            untied=np.arange(n_all) >= n_real)
+    except ModelError as exc:
+        raise ModelError(f"{label}: {exc}") from None
+    system.notes += pk_notes
+    system.fem.f_ext[:] = f_nodes
+    system.fem.f_ext[fmask] = 0.0
+    if np.any(sigma0 != 0):
+        # bond pre-strain after the weighting, so that each model carries its share
+        prestrain_bonds(system.sim.discs.x0, system.sim.bonds, strain_dem)
+        system.fem.add_initial_stress(sigma0)
+    if exc is not None:
+        system.base_p[exc.wall] += exc.support
+    coord = mean_coordination(n_real, np.column_stack([bonds.i, bonds.j])[
+        (bonds.i < n_real) & (bonds.j < n_real)])
+    return DemFemSetup(name, spec, system, p.dem_region, p.fem_region, mesh, bridging, pk,
+                       n_real, p.calibration, {"dem": (dmask, dtarget), "fem": (fmask, ftarget)},
+                       dem_edges, fem_edges, coord, p.cell, exc, sigma0)
+
+
+@dataclass
+class _Parts:
+    """The packed and bonded discs, the meshed FEM zone and the overlap's weights of a
+    subdomain, with the notes of their building."""
+
+    dem_region: Region2D
+    dem_edge_geo: list
+    pk: Packing
+    calibration: Calibration | None
+    bonds: Bonds
+    law: ContactLaw
+    cell: float
+    notes: list[str]
+    mesh: FemMesh
+    fem_region: Region2D
+    fem_edge_geo: list
+    bridging: Bridging
+
+    @classmethod
+    def build(cls, model: Model, spec: DemFemSubdomain, label: str,
+              divisions: dict | None) -> _Parts:
+        dem_region, dem_edge_geo = region_edges(spec.dem.region, f"{label}.dem.region")
+        origin = None
+        if spec.excavation is not None:
+            # a lattice point at the opening's centre: the discs then have the opening's
+            # symmetries (crown and invert, the two springlines see the same wall)
+            origin = tuple(_opening(spec, label).outer.mean(axis=0)) \
+                if spec.excavation.circle is None else tuple(spec.excavation.circle.center)
+        pk, cal, bonds, law, cell, pk_notes = pack_and_bond(
+            model, spec.material, dem_region, spec.dem.packing, spec.dem.bonds,
+            f"{label}.dem", origin=origin)
+        aligned = _aligned_zone(spec, label, pk, dem_region, divisions)
+        if aligned is not None:
+            spec_fem, mesh, note = aligned
+            fem_region, fem_edge_geo = region_edges(spec_fem, f"{label}.fem.boundary")
+            pk_notes.append(note)
+        else:
+            mesh, fem_region, fem_edge_geo = _fem_zone(spec, label, divisions)
+        try:
+            bridging = Bridging(dem_region, fem_region, spec.overlap.weighting,
+                                spacing=0.25 * float(min(pk.radii.min(),
+                                                         spec.fem.size or np.inf)),
+                                particles=(pk.positions, pk.radii))
+        except ModelError as exc:
+            raise ModelError(f"{label}.overlap: {exc}") from None
+        flush = _flush_note(bridging, pk, label)
+        if flush:
+            pk_notes.append(flush)
+        return cls(dem_region, dem_edge_geo, pk, cal, bonds, law, cell, pk_notes, mesh,
+                   fem_region, fem_edge_geo, bridging)
+
+
+def _insitu_strain(model: Model, label: str, elastic: Elastic, p: _Parts):
+    """The in-situ stress ``sigma_0`` (xx, yy, xy), the bonds' pre-strain and, for a
+    random packing, its relaxed state (:func:`_matched`; with a note), else None."""
+    sigma0 = np.array([float(model.insitu_stress.sxx), float(model.insitu_stress.syy),
+                       float(model.insitu_stress.sxy)])
+    strain0 = strain_of(sigma0, elastic)
+    strain_dem, relaxed = strain0, None
+    if np.any(sigma0 != 0) and p.pk.kind == "random":
+        strain_dem, relaxed = _matched(p.pk, p.bonds, sigma0, p.dem_region, p.bridging)
+        fmt = ", ".join  # (eps_xx, eps_yy, gamma_xy) to 4 digits
+        p.notes.append(f"{label}.dem: the random packing's pre-strain set to "
+                       f"({fmt(f'{v:.4g}' for v in strain_dem)}) where D^-1 sigma_0 is "
+                       f"({fmt(f'{v:.4g}' for v in strain0)}), so that its relaxed state "
+                       "has the mean stress sigma_0")
+    return sigma0, strain_dem, relaxed
+
+
+def _edge_sets(p: _Parts, pos: np.ndarray, r: np.ndarray, rmax: float, label: str):
+    """Per edge name: the discs next to it, its geometric DEM edges, the FE nodes on it
+    (in order) and its geometric FEM edges."""
     dem_edges: dict[str, np.ndarray] = {}
     by_name: dict[str, list] = {}
-    for e in dem_edge_geo:
+    for e in p.dem_edge_geo:
         by_name.setdefault(e[-1], []).append(e)
     for nm, es in by_name.items():
         dem_edges[nm] = np.unique(np.concatenate(
             [edge_particles(e, pos, r, rmax)[0] for e in es]))
     fem_edges: dict[str, np.ndarray] = {}
     fem_by_name: dict[str, list] = {}
-    for e in fem_edge_geo:
+    for e in p.fem_edge_geo:
         fem_by_name.setdefault(e[-1], []).append(e)
-        ids = _edge_nodes(mesh, e)
+        ids = _edge_nodes(p.mesh, e)
         if ids.size < 2:
             raise ModelError(f"{label}.fem: edge {e[-1]!r} carries {ids.size} mesh node(s); "
                              "it must run along the mesh boundary")
         fem_edges[e[-1]] = ids if e[-1] not in fem_edges else np.concatenate(
             [fem_edges[e[-1]], ids])
+    return dem_edges, by_name, fem_edges, fem_by_name
+
+
+def _apply_conditions(spec: DemFemSubdomain, label: str, mesh: FemMesh, bridging: Bridging,
+                      discs: Discs, pos: np.ndarray, r: np.ndarray, rmax: float,
+                      by_name: dict, fem_by_name: dict, t: float):
+    """The conditions on both parts: the FE nodes' prescribed components and targets
+    [nodes, 2] and loads [nodes, 2] (weighted ``1 - alpha``), the discs' loads (weighted
+    ``alpha``, added to ``discs.f_ext``) and the untied discs to anchor, with their feet
+    and displacements (NaN where free)."""
+    in_fem = bridging.in_fem(pos)
+    alpha = bridging.alpha(pos)
     nn = mesh.nodes.shape[0]
     fmask, ftarget = np.zeros((nn, 2), bool), np.zeros((nn, 2))
     f_nodes = np.zeros((nn, 2))
@@ -631,39 +581,4 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
                 np.add.at(discs.f_ext, ids, f * alpha[ids, None])
         if not hit:
             raise ModelError(f"{where}: no FE node or disc lies on that edge")
-    if anchor_ids:
-        ids = np.concatenate(anchor_ids)
-        feet = np.concatenate(anchor_feet)
-        disp = np.concatenate(anchor_disp)
-        ids, first = np.unique(ids, return_index=True)
-        feet, disp = feet[first], disp[first]
-        discs, bonds = _anchor(discs, bonds, ids, feet, np.isnan(disp))
-    n_all = discs.n
-    dmask, dtarget = np.zeros((n_all, 2), bool), np.zeros((n_all, 2))
-    if anchor_ids:
-        a_rows = n_real + np.arange(len(ids))
-        dmask[a_rows] = ~np.isnan(disp)
-        dtarget[a_rows] = np.nan_to_num(disp)
-    damping = Damping(spec.dem.damping.kind, float(spec.dem.damping.coefficient))
-    try:
-        system = weighted_system(
-            discs, bonds, law, damping, mesh, elastic, float(mat.density), bridging,
-            spec.overlap.constraint, float(spec.overlap.penalty),
-            dt=spec.time_step.dt, safety=float(spec.time_step.safety),
-            untied=np.arange(n_all) >= n_real)
-    except ModelError as exc:
-        raise ModelError(f"{label}: {exc}") from None
-    system.notes += pk_notes
-    system.fem.f_ext[:] = f_nodes
-    system.fem.f_ext[fmask] = 0.0
-    if np.any(sigma0 != 0):
-        # bond pre-strain after the weighting, so that each model carries its share
-        prestrain_bonds(system.sim.discs.x0, system.sim.bonds, strain_dem)
-        system.fem.add_initial_stress(sigma0)
-    if exc is not None:
-        system.base_p[exc.wall] += exc.support
-    coord = mean_coordination(n_real, np.column_stack([bonds.i, bonds.j])[
-        (bonds.i < n_real) & (bonds.j < n_real)])
-    return DemFemSetup(name, spec, system, dem_region, fem_region, mesh, bridging, pk, n_real,
-                       cal, {"dem": (dmask, dtarget), "fem": (fmask, ftarget)}, dem_edges,
-                       fem_edges, coord, cell, exc, sigma0)
+    return fmask, ftarget, f_nodes, (anchor_ids, anchor_feet, anchor_disp)
