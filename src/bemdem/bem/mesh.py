@@ -278,47 +278,9 @@ def build_mesh(specs: list[CurveSpec], infinite: bool) -> BoundaryMesh:
         For an open, degenerate or self-intersecting curve, crossing curves, a finite
         region without a single outer curve, or curves nested more than one deep.
     """
-    if not specs:
-        raise GeometryError("a region needs at least one boundary curve")
-    for s in specs:
-        if s.kind == "polygon":
-            _check_polygon(s)
-        elif not (s.radius > 0 and np.all(np.isfinite(s.center))):
-            raise GeometryError(f"{s.label}: a circle needs a positive radius")
-        if s.size is not None and not s.size > 0:
-            raise GeometryError(f"{s.label}.size: must be positive (got {s.size})")
-    for i in range(len(specs)):
-        for j in range(i + 1, len(specs)):
-            if _curves_cross(specs[i], specs[j]):
-                raise GeometryError(f"{specs[i].label} and {specs[j].label} cross each other")
-    outlines = [_outline(s) for s in specs]
-    depth = []
-    for i in range(len(specs)):
-        d = sum(
-            _point_in_polygon(outlines[i][0], outlines[j]) for j in range(len(specs)) if j != i
-        )
-        depth.append(d)
+    _check_curves(specs)
+    want_ccw = _orientations(specs, infinite)
     notes: list[str] = []
-    if infinite:
-        nested = [specs[i].label for i in range(len(specs)) if depth[i] > 0]
-        if nested:
-            raise GeometryError(
-                f"an infinite region is the exterior of its curves; {', '.join(nested)} lies "
-                "inside another curve"
-            )
-        want_ccw = [False] * len(specs)
-    else:
-        outer = [i for i in range(len(specs)) if depth[i] == 0]
-        if len(outer) != 1:
-            raise GeometryError(
-                "a finite region needs exactly one outer curve enclosing the others; found "
-                f"{len(outer)}: {', '.join(specs[i].label for i in outer)}"
-            )
-        deep = [specs[i].label for i in range(len(specs)) if depth[i] > 1]
-        if deep:
-            raise GeometryError(f"{', '.join(deep)} lies inside a hole of the region")
-        want_ccw = [depth[i] == 0 for i in range(len(specs))]
-
     total_len = sum(s.length() for s in specs)
     for s in specs:
         if s.size is not None and s.length() / s.size > MAX_ELEMENTS:
@@ -338,64 +300,15 @@ def build_mesh(specs: list[CurveSpec], infinite: bool) -> BoundaryMesh:
         if spec.size is None:
             notes.append(f"{spec.label}: element size chosen as {size:.4g} m")
         if spec.kind == "polygon":
-            ccw = signed_area(np.asarray(spec.vertices, float)) > 0
-            if ccw != want_ccw[ci]:
-                spec = _reverse(spec)
-                role = "outer boundary" if want_ccw[ci] else "hole or infinite-region boundary"
-                notes.append(
-                    f"{spec.label}: polygon reversed to run "
-                    f"{'counter-clockwise' if want_ccw[ci] else 'clockwise'} ({role})"
-                )
-            v = np.asarray(spec.vertices, float)
-            pts, e_name, e_first, e_last = [], [], [], []
-            for k in range(len(v)):
-                a, b = v[k], v[(k + 1) % len(v)]
-                n_el = dict(spec.divisions).get(spec.names[k]) or max(
-                    1, int(np.ceil(np.linalg.norm(b - a) / size - 1e-9)))
-                pts.append(_nodes_on_segment(a, b, n_el, quadratic))
-                if spec.names[k] not in names:
-                    names.append(spec.names[k])
-                e_name += [names.index(spec.names[k])] * n_el
-                e_first += [True] + [False] * (n_el - 1)
-                e_last += [False] * (n_el - 1) + [True]
-                exact.append(ExactPiece("segment", a.copy(), b.copy(), np.zeros(2), 0.0, ci))
-            cnodes = np.vstack(pts)
+            cnodes, e_name, e_first, e_last = _polygon_nodes(spec, ci, want_ccw[ci], size,
+                                                             names, exact, notes)
         else:
-            n_el = max(4, int(np.ceil(2 * np.pi * spec.radius / size - 1e-9)))
-            m = 2 * n_el if quadratic else n_el
-            th = 2 * np.pi * np.arange(m) / m
-            if not want_ccw[ci]:
-                th = -th
-            c = np.asarray(spec.center, float)
-            cnodes = c[None, :] + spec.radius * np.column_stack([np.cos(th), np.sin(th)])
-            if spec.names[0] not in names:
-                names.append(spec.names[0])
-            e_name = [names.index(spec.names[0])] * n_el
-            e_first = [False] * n_el
-            e_last = [False] * n_el
-            exact.append(ExactPiece("circle", c, c, c, float(spec.radius), ci))
+            cnodes, e_name, e_first, e_last = _circle_nodes(spec, ci, want_ccw[ci], size,
+                                                            names, exact)
         m = cnodes.shape[0]
         n_el = len(e_name)
         step = 2 if quadratic else 1
-        loc = np.arange(n_el)[:, None] * step + np.arange(step + 1)[None, :]
-        loc %= m
-        conn = np.full((n_el, 3), -1, dtype=np.int64)
-        conn[:, : step + 1] = loc + n_off
-        # traction nodes: one per element node, merged across non-vertex element joins
-        tconn = np.full((n_el, 3), -1, dtype=np.int64)
-        tcount = 0
-        tnode_node = []
-        for e in range(n_el):
-            for a in range(step + 1):
-                if a == 0 and e > 0 and not e_first[e]:
-                    tconn[e, 0] = tconn[e - 1, step]
-                    continue
-                if a == step and e == n_el - 1 and not e_first[0] and not e_last[e]:
-                    tconn[e, step] = tconn[0, 0]
-                    continue
-                tconn[e, a] = t_off + tcount
-                tnode_node.append(conn[e, a])
-                tcount += 1
+        conn, tconn, tnode_node = _curve_connectivity(m, e_first, e_last, step, n_off, t_off)
         nodes_l.append(cnodes)
         conn_l.append(conn)
         nen_l.append(np.full(n_el, step + 1, dtype=np.int64))
@@ -406,7 +319,7 @@ def build_mesh(specs: list[CurveSpec], infinite: bool) -> BoundaryMesh:
         vs_l.append(np.asarray(e_first, bool))
         ve_l.append(np.asarray(e_last, bool))
         n_off += m
-        t_off += tcount
+        t_off += len(tnode_node)
     mesh = BoundaryMesh(
         nodes=np.vstack(nodes_l),
         conn=np.vstack(conn_l),
@@ -428,3 +341,129 @@ def build_mesh(specs: list[CurveSpec], infinite: bool) -> BoundaryMesh:
     if bad.size:
         raise GeometryError(f"degenerate element(s) of zero length: {bad.tolist()[:10]}")
     return mesh
+
+
+def _check_curves(specs: list[CurveSpec]) -> None:
+    """Each curve valid (a simple polygon, a circle of positive radius, a positive size)
+    and no two crossing; GeometryError otherwise."""
+    if not specs:
+        raise GeometryError("a region needs at least one boundary curve")
+    for s in specs:
+        if s.kind == "polygon":
+            _check_polygon(s)
+        elif not (s.radius > 0 and np.all(np.isfinite(s.center))):
+            raise GeometryError(f"{s.label}: a circle needs a positive radius")
+        if s.size is not None and not s.size > 0:
+            raise GeometryError(f"{s.label}.size: must be positive (got {s.size})")
+    for i in range(len(specs)):
+        for j in range(i + 1, len(specs)):
+            if _curves_cross(specs[i], specs[j]):
+                raise GeometryError(f"{specs[i].label} and {specs[j].label} cross each other")
+
+
+def _orientations(specs: list[CurveSpec], infinite: bool) -> list[bool]:
+    """Whether each curve runs counter-clockwise (the outer curve of a finite region) or
+    clockwise (holes, and every curve of an infinite region), from how deep it is nested;
+    GeometryError for a nesting the region cannot have."""
+    outlines = [_outline(s) for s in specs]
+    depth = []
+    for i in range(len(specs)):
+        d = sum(
+            _point_in_polygon(outlines[i][0], outlines[j]) for j in range(len(specs)) if j != i
+        )
+        depth.append(d)
+    if infinite:
+        nested = [specs[i].label for i in range(len(specs)) if depth[i] > 0]
+        if nested:
+            raise GeometryError(
+                f"an infinite region is the exterior of its curves; {', '.join(nested)} lies "
+                "inside another curve"
+            )
+        return [False] * len(specs)
+    outer = [i for i in range(len(specs)) if depth[i] == 0]
+    if len(outer) != 1:
+        raise GeometryError(
+            "a finite region needs exactly one outer curve enclosing the others; found "
+            f"{len(outer)}: {', '.join(specs[i].label for i in outer)}"
+        )
+    deep = [specs[i].label for i in range(len(specs)) if depth[i] > 1]
+    if deep:
+        raise GeometryError(f"{', '.join(deep)} lies inside a hole of the region")
+    return [depth[i] == 0 for i in range(len(specs))]
+
+
+def _polygon_nodes(spec: CurveSpec, ci: int, ccw_wanted: bool, size: float,
+                   names: list[str], exact: list[ExactPiece], notes: list[str]):
+    """Nodes of a polygon (reversed to run as wanted, with a note), and per element its
+    edge name's index (``names`` extended) and whether it starts or ends at a vertex;
+    one exact segment per side is appended to ``exact``."""
+    quadratic = spec.element == "quadratic"
+    ccw = signed_area(np.asarray(spec.vertices, float)) > 0
+    if ccw != ccw_wanted:
+        spec = _reverse(spec)
+        role = "outer boundary" if ccw_wanted else "hole or infinite-region boundary"
+        notes.append(
+            f"{spec.label}: polygon reversed to run "
+            f"{'counter-clockwise' if ccw_wanted else 'clockwise'} ({role})"
+        )
+    v = np.asarray(spec.vertices, float)
+    pts, e_name, e_first, e_last = [], [], [], []
+    for k in range(len(v)):
+        a, b = v[k], v[(k + 1) % len(v)]
+        n_el = dict(spec.divisions).get(spec.names[k]) or max(
+            1, int(np.ceil(np.linalg.norm(b - a) / size - 1e-9)))
+        pts.append(_nodes_on_segment(a, b, n_el, quadratic))
+        if spec.names[k] not in names:
+            names.append(spec.names[k])
+        e_name += [names.index(spec.names[k])] * n_el
+        e_first += [True] + [False] * (n_el - 1)
+        e_last += [False] * (n_el - 1) + [True]
+        exact.append(ExactPiece("segment", a.copy(), b.copy(), np.zeros(2), 0.0, ci))
+    return np.vstack(pts), e_name, e_first, e_last
+
+
+def _circle_nodes(spec: CurveSpec, ci: int, ccw_wanted: bool, size: float,
+                  names: list[str], exact: list[ExactPiece]):
+    """Nodes of a circle (at least 4 elements) and per element its name's index and the
+    vertex flags (none), as :func:`_polygon_nodes`; the exact circle is appended."""
+    quadratic = spec.element == "quadratic"
+    n_el = max(4, int(np.ceil(2 * np.pi * spec.radius / size - 1e-9)))
+    m = 2 * n_el if quadratic else n_el
+    th = 2 * np.pi * np.arange(m) / m
+    if not ccw_wanted:
+        th = -th
+    c = np.asarray(spec.center, float)
+    cnodes = c[None, :] + spec.radius * np.column_stack([np.cos(th), np.sin(th)])
+    if spec.names[0] not in names:
+        names.append(spec.names[0])
+    e_name = [names.index(spec.names[0])] * n_el
+    exact.append(ExactPiece("circle", c, c, c, float(spec.radius), ci))
+    return cnodes, e_name, [False] * n_el, [False] * n_el
+
+
+def _curve_connectivity(m: int, e_first: list[bool], e_last: list[bool], step: int,
+                        n_off: int, t_off: int):
+    """Connectivity of one closed curve of ``m`` nodes: elements of ``step + 1`` nodes
+    ``conn`` [e, 3] (-1 padded, offset by ``n_off``), traction nodes ``tconn`` [e, 3]
+    (offset by ``t_off``; one per element node, merged across joins that are not
+    vertices) and the geometric node of each traction node."""
+    n_el = len(e_first)
+    loc = np.arange(n_el)[:, None] * step + np.arange(step + 1)[None, :]
+    loc %= m
+    conn = np.full((n_el, 3), -1, dtype=np.int64)
+    conn[:, : step + 1] = loc + n_off
+    tconn = np.full((n_el, 3), -1, dtype=np.int64)
+    tcount = 0
+    tnode_node = []
+    for e in range(n_el):
+        for a in range(step + 1):
+            if a == 0 and e > 0 and not e_first[e]:
+                tconn[e, 0] = tconn[e - 1, step]
+                continue
+            if a == step and e == n_el - 1 and not e_first[0] and not e_last[e]:
+                tconn[e, step] = tconn[0, 0]
+                continue
+            tconn[e, a] = t_off + tcount
+            tnode_node.append(conn[e, a])
+            tcount += 1
+    return conn, tconn, tnode_node
