@@ -251,6 +251,7 @@ def _reverse(spec: CurveSpec) -> CurveSpec:
         size=spec.size,
         vertices=verts,
         label=spec.label,
+        divisions=spec.divisions,
     )
 
 

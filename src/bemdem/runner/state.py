@@ -4,9 +4,8 @@ After every completed stage the partners' mutable state (their public ``save_sta
 the last interface displacements and the stage records are written to ``DIR/state/``:
 ``state.npz`` (arrays) and ``stages.json`` (the model and the records).  A resumed run
 builds the model afresh, puts the state back (``restore_state``) and goes on with the next
-stage.  The unbonded contacts' tangential springs are not saved (rebuilt at zero), nor the
-accelerator's history, so a resumed run agrees with an uninterrupted one to the coupling
-tolerance.
+stage.  The accelerator's history is not saved (IQN-ILS starts the next stage afresh), so a
+resumed run agrees with an uninterrupted one to the coupling tolerance.
 """
 
 from __future__ import annotations

@@ -75,8 +75,6 @@ def test_divisions_override_the_size():
     assert np.allclose(mesh.element_lengths()[mesh.elements_named(["bottom"])], 2 / 3)
 
 
-@pytest.mark.xfail(strict=True, reason="mesh._reverse drops CurveSpec.divisions: a clockwise "
-                   "polygon loses its per-edge element counts when it is reoriented")
 def test_divisions_survive_reorientation():
     spec = CurveSpec("polygon", NAMES, "quadratic", 0.3, vertices=np.array(RECT[::-1]),
                      divisions=(("bottom", 3),))
