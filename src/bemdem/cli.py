@@ -1,4 +1,4 @@
-"""Command line: ``bemdem run | check | calibrate | examples | show``, a thin wrapper of
+"""Command line: ``bemdem run | check | calibrate | examples | show | lab``, a thin wrapper of
 the Python API (:func:`bemdem.run`, :func:`bemdem.load_model`).
 
 Errors that are the user's (:class:`bemdem.errors.BemdemError`) are printed in red on
@@ -307,6 +307,88 @@ def calibrate(
                      ("reachable nu", f"{c.nu_range[0]:.4g} .. {c.nu_range[1]:.4g}")):
         table.add_row(Text(key), Text(val))
     out.print(table)
+
+
+@app.command()
+@_guarded
+def lab(
+    test: Annotated[str, typer.Argument(metavar="TEST",
+                                        help="ucs, brazilian, tension or biaxial.")],
+    model: Annotated[str, typer.Argument(metavar="MODEL",
+                                         help="Model YAML file or built-in example name.")],
+    subdomain: Annotated[str, typer.Option(
+        "--subdomain", metavar="NAME",
+        help="The dem or dem_fem subdomain whose material, packing and bonds make the "
+        "specimen.")],
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", metavar="DIR",
+        help="Output folder (default: ./bemdem-out/<model name>-lab-<TEST>).",
+        show_default=False)] = None,
+    set_: SetOpt = None,
+    width: Annotated[float, typer.Option(
+        "--width", metavar="DIAMETERS",
+        help="Specimen width (a disc's diameter) in mean particle diameters; the "
+        "rectangle is twice as high.")] = 30.0,
+    confinement: Annotated[float | None, typer.Option(
+        "--confinement", metavar="PA",
+        help="Biaxial test: lateral pressure, Pa (compressive).", show_default=False)] = None,
+    seed: Annotated[int | None, typer.Option(
+        "--seed", metavar="N", help="Random packing seed (default: the subdomain's).",
+        show_default=False)] = None,
+    velocity: Annotated[float | None, typer.Option(
+        "--velocity", metavar="M/S",
+        help="Speed of each platen (default: quasi-static, from the P-wave transit time).",
+        show_default=False)] = None,
+    threads: Annotated[int | None, typer.Option(
+        "--threads", metavar="N", help="Numba threads (default: 1 on a busy machine).",
+        show_default=False)] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")] = False,
+) -> None:
+    """Run a virtual laboratory test (UCS, Brazilian, direct tension, biaxial) on a
+    subdomain's bonded material: lab.json, lab.csv, lab.png, lab_damage.png."""
+    from bemdem.lab import run_lab
+    from bemdem.model.load import load_model
+
+    m = load_model(model, set_ or ())
+    target = out_dir if out_dir is not None else Path("bemdem-out") / f"{m.name}-lab-{test}"
+    res = run_lab(test, m, subdomain, out=target, width=width, confinement=confinement,
+                  seed=seed, velocity=velocity, threads=threads)
+    s = res.summary
+    if not quiet:
+        table = Table(title=f"{test} test of {subdomain!r} ({s['specimen']['discs']} discs, "
+                      f"{s['steps']} steps, {s['seconds']:.1f} s)")
+        table.add_column("quantity")
+        table.add_column("value")
+        fit = s["elastic_fit"]
+
+        def num(v, fmt="{:.4g}"):
+            return "-" if v is None else fmt.format(v)
+
+        ci = s["crack_initiation"]["stress"]
+        rows = [("peak stress (MPa)", num(s["peak_stress"] / 1e6)),
+                ("peak found", str(s["peak_found"])),
+                ("E (GPa), target", f"{num(None if s['E'] is None else s['E'] / 1e9)}, "
+                                    f"{s['target']['E'] / 1e9:.4g}"),
+                ("nu, target", f"{num(s['nu'])}, {s['target']['nu']:.4g}"),
+                ("E', nu' in plane", f"{num(fit.get('E_plane'))}, {num(fit.get('nu_plane'))}"),
+                ("crack initiation (MPa)", num(None if ci is None else ci / 1e6)),
+                ("broken at peak (tension, shear)",
+                 "{tension}, {shear}".format(**s["bonds_broken"]["at_peak"])),
+                ("broken at end (tension, shear)",
+                 "{tension}, {shear}".format(**s["bonds_broken"]["at_end"])),
+                ("platens' difference at peak",
+                 f"{100 * s['loading_rate']['relative_difference_at_peak']:.2f}%")]
+        if s["confinement"] is not None:
+            rows.insert(1, ("confinement (MPa)", num(s["confinement"] / 1e6)))
+        for key, val in rows:
+            table.add_row(Text(key), Text(val))
+        out.print(table)
+        out.print(Text(f"outputs in {target}"), soft_wrap=True)
+    if res.status == "unbalanced":
+        _error(f"test flagged: {res.message}")
+        raise typer.Exit(EXIT_FAILED)
+    if res.status == "no_peak" and not quiet:
+        out.print(Text(res.message, style="yellow"), soft_wrap=True)
 
 
 def main() -> None:

@@ -18,7 +18,10 @@ exactly, also for bonds across a gap.
 Bonded (intact) contact, elastic and perfectly brittle::
 
     f_n = k_n (d - d_0),   f_t <- f_t + k_t v_t dt,   broken if f_n > R_n (tension)
-    or |f_t| > R_t (shear)
+    or |f_t| > R_t + tan(phi_b) max(-f_n, 0) (shear)
+
+with per-bond strengths ``R_n``, ``R_t`` and ``tan(phi_b)`` (0 for Onate & Rojek's
+contact bond; the ``mohr_coulomb`` law's friction angle otherwise).
 
 Unbonded (never bonded, or broken): compression-only normal spring and Coulomb friction
 with an incremental tangential spring (``c_0``: the overlap a broken bond keeps from an
@@ -83,11 +86,13 @@ def _dashpot_unbonded(fn, f_t, vn, vt, meff, kn, kt, damp_n, damp_t, mu):
 
 
 @njit(parallel=True, cache=True)
-def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, c0, ft, state, rn, rt, mu,
+def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, c0, ft, state, rn, rt, tanphi, mu,
                 damp_n, damp_t, t_now, dt, out_f, out_mi, out_mj, t_break, x_break):
     """Forces of every bond (intact or broken) on its first particle ``[b, 2]`` and moments.
 
-    ``rn``, ``rt`` are the tensile and shear strengths (forces; ``inf`` never breaks),
+    ``rn``, ``rt`` [b] are the tensile strength and the shear strength at zero normal
+    force (forces; ``inf`` never breaks), ``tanphi`` [b] the growth of the shear
+    strength with compression,
     ``damp_n``, ``damp_t`` viscous contact damping ratios (0 for none):
     ``c = 2 xi sqrt(m_i m_j / (m_i + m_j) k)``.  Breaks are recorded in ``state``,
     ``t_break`` and ``x_break`` (the contact point).
@@ -102,9 +107,9 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, c0, ft, state, rn, rt, m
         if state[b] == INTACT:
             fn = kn[b] * (d - d0[b])
             f_t = f_t + kt[b] * vt * dt
-            if fn > rn:
+            if fn > rn[b]:
                 state[b] = BROKEN_TENSION
-            elif abs(f_t) > rt:
+            elif abs(f_t) > rt[b] + tanphi[b] * max(-fn, 0.0):
                 state[b] = BROKEN_SHEAR
             if state[b] != INTACT:
                 t_break[b] = t_now

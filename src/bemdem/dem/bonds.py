@@ -1,4 +1,20 @@
-"""Bonds between discs and the contact law's constants."""
+"""Bonds between discs, their strengths, and the contact law's constants.
+
+Two bond laws break a bond (:data:`BOND_LAWS`); both are elastic and perfectly brittle,
+and a broken bond is a frictional contact of the same pair:
+
+- ``contact`` (Onate & Rojek 2004): broken in tension when ``f_n > R_n``, in shear when
+  ``|f_t| > R_t``;
+- ``mohr_coulomb``: the shear strength grows with the bond's compression,
+  ``|f_t| > R_t + tan(phi_b) max(-f_n, 0)`` (cohesion ``c = R_t / A`` and bond friction
+  angle ``phi_b``; Scholtès & Donzé 2013, the JCFPM of Yade, after Potyondy & Cundall
+  2004's remark that a shear strength independent of the normal force caps the ratio of
+  compressive to tensile strength), with the same tensile cut-off.
+
+Strengths are given as stresses and become forces on each bond's own section
+``A = 2 min(r_i, r_j) t`` (:func:`bond_areas`), optionally scattered bond by bond
+(:func:`strength_factors`).
+"""
 
 from __future__ import annotations
 
@@ -8,9 +24,43 @@ import numpy as np
 
 from bemdem.errors import ModelError
 
-__all__ = ["ContactLaw", "Bonds", "BOND_STATES"]
+__all__ = ["ContactLaw", "Bonds", "BOND_STATES", "BOND_LAWS", "bond_areas",
+           "strength_factors"]
 
 BOND_STATES = ("intact", "broken_tension", "broken_shear")
+
+#: the bond laws (see the module docstring)
+BOND_LAWS = ("contact", "mohr_coulomb")
+
+
+def bond_areas(radii: np.ndarray, i: np.ndarray, j: np.ndarray, thickness: float
+               ) -> np.ndarray:
+    """Section of each bond ``A = 2 min(r_i, r_j) t`` [b], m^2: the width of the
+    smaller disc, as PFC's parallel bond (radius ``min(R_A, R_B)``, Potyondy & Cundall
+    2004) and Yade's JCFPM (Scholtès & Donzé 2013) take it."""
+    r = np.asarray(radii, float)
+    return 2.0 * np.minimum(r[i], r[j]) * float(thickness)
+
+
+def strength_factors(n: int, cv: float, seed: int = 0) -> np.ndarray:
+    """Factors [n] of mean 1 and coefficient of variation ``cv`` for the bonds'
+    strengths: Weibull-distributed (the weakest-link statistics of brittle solids,
+    Weibull 1951), with the modulus ``m`` whose coefficient of variation is ``cv``,
+    ``cv^2 = Gamma(1 + 2/m) / Gamma(1 + 1/m)^2 - 1``; ``cv = 0`` gives ones.  Seeded:
+    the same seed gives the same factors."""
+    if not 0 <= cv < 1:
+        raise ModelError(f"strength scatter cv must be in [0, 1) (got {cv})")
+    if cv == 0 or n == 0:
+        return np.ones(n)
+    from scipy.optimize import brentq
+    from scipy.special import gamma
+
+    def cv_of(m):
+        return np.sqrt(gamma(1 + 2 / m) / gamma(1 + 1 / m) ** 2 - 1) - cv
+
+    m = brentq(cv_of, 0.2, 1e4)
+    x = np.random.default_rng(seed).weibull(m, n)
+    return x / gamma(1 + 1 / m)
 
 
 @dataclass(frozen=True)
@@ -55,6 +105,9 @@ class Bonds:
     c0 : [b] overlap the contact keeps after breaking, m: the compressive part of an
         installed pre-strain (an in-situ stress), so that a bond broken in shear under
         compression still pushes (default 0)
+    tensile, cohesion : [b] the bond's tensile strength ``R_n`` and shear strength at zero
+        normal force ``R_t``, N (``inf`` never breaks; default: the contact law's)
+    tan_phi : [b] ``tan(phi_b)`` of the ``mohr_coulomb`` law (0 for ``contact``)
     """
 
     i: np.ndarray
@@ -67,10 +120,30 @@ class Bonds:
     t_break: np.ndarray
     x_break: np.ndarray
     c0: np.ndarray | None = None
+    tensile: np.ndarray | None = None
+    cohesion: np.ndarray | None = None
+    tan_phi: np.ndarray | None = None
 
     def __post_init__(self):
         if self.c0 is None:
             self.c0 = np.zeros(self.i.shape[0])
+
+    def set_strengths(self, tensile, cohesion, tan_phi=0.0) -> None:
+        """Per-bond strengths (forces, N; scalars broadcast) and ``tan(phi_b)``."""
+        b = self.n
+        for name, v in (("tensile", tensile), ("cohesion", cohesion), ("tan_phi", tan_phi)):
+            a = np.ascontiguousarray(np.broadcast_to(np.asarray(v, float), (b,)), float).copy()
+            ok = a >= 0 if name == "tan_phi" else a > 0
+            if not np.all(ok):
+                raise ModelError(f"bond {name} must be positive (got {a[~ok][0]})")
+            setattr(self, name, a)
+
+    def strengths_from(self, law: ContactLaw) -> None:
+        """Fill strengths not set yet with the law's (uniform) ones."""
+        if self.tensile is None or self.cohesion is None or self.tan_phi is None:
+            self.set_strengths(law.tensile_strength if self.tensile is None else self.tensile,
+                               law.shear_strength if self.cohesion is None else self.cohesion,
+                               0.0 if self.tan_phi is None else self.tan_phi)
 
     @classmethod
     def between(cls, positions, pairs, kn, kt) -> Bonds:
@@ -90,8 +163,12 @@ class Bonds:
                    np.full(b, np.nan), np.full((b, 2), np.nan))
 
     @classmethod
-    def from_packing(cls, positions, radii, kn, kt, tolerance: float) -> Bonds:
-        """Bond every pair whose gap ``d - r_i - r_j`` is at most ``tolerance``.
+    def from_packing(cls, positions, radii, kn, kt, tolerance: float,
+                     bond_range: float = 1.0) -> Bonds:
+        """Bond every pair whose gap ``d - r_i - r_j`` is at most ``tolerance``, or, with
+        an interaction range ``bond_range`` > 1, whose distance is at most
+        ``bond_range (r_i + r_j)`` (Scholtès & Donzé 2013: bonds beyond the touching
+        neighbours raise the coordination and the interlocking of the grains).
 
         Raises
         ------
@@ -103,9 +180,16 @@ class Bonds:
 
         if not tolerance >= 0:
             raise ModelError(f"bonding tolerance must be >= 0 (got {tolerance})")
+        if not bond_range >= 1:
+            raise ModelError(f"bond range must be >= 1 (got {bond_range})")
         pos = np.asarray(positions, float)
         r = np.asarray(radii, float)
-        pairs = contact_pairs(pos, r, tolerance)
+        reach = max(float(tolerance), (bond_range - 1.0) * 2.0 * float(r.max(initial=0.0)))
+        pairs = contact_pairs(pos, r, reach)
+        if len(pairs) and reach > tolerance:
+            d = np.linalg.norm(pos[pairs[:, 1]] - pos[pairs[:, 0]], axis=1)
+            rs = r[pairs[:, 0]] + r[pairs[:, 1]]
+            pairs = pairs[(d - rs <= tolerance) | (d <= bond_range * rs)]
         if len(pairs):
             gap = np.linalg.norm(pos[pairs[:, 1]] - pos[pairs[:, 0]], axis=1) - r[
                 pairs[:, 0]] - r[pairs[:, 1]]
@@ -127,9 +211,14 @@ class Bonds:
         """The bonds ``keep`` [b] bool, their particles renumbered by ``index`` (old id ->
         new id)."""
         k = np.asarray(keep, bool)
+
+        def part(a):
+            return None if a is None else a[k].copy()
+
         return Bonds(index[self.i[k]], index[self.j[k]], self.kn[k].copy(), self.kt[k].copy(),
                      self.d0[k].copy(), self.ft[k].copy(), self.state[k].copy(),
-                     self.t_break[k].copy(), self.x_break[k].copy(), self.c0[k].copy())
+                     self.t_break[k].copy(), self.x_break[k].copy(), self.c0[k].copy(),
+                     part(self.tensile), part(self.cohesion), part(self.tan_phi))
 
     def counts(self) -> dict[str, int]:
         """Number of bonds in each state."""

@@ -286,20 +286,38 @@ def random_calibration(positions, radii, pairs, E: float, nu: float,
 
 def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str = "strain",
               r_min: float | None = None, r_max: float | None = None, seed: int = 0,
-              bond_gap: float = 0.05, sample_diameters: float = 40.0) -> Calibration:
+              bond_gap: float = 0.05, sample_diameters: float = 40.0,
+              bond_range: float = 1.0, radius: float | None = None) -> Calibration:
     """``kn``, ``kt`` for a packing kind: the lattice formulas, or for ``random`` a virtual
     test on a square sample of ``sample_diameters`` mean diameters packed with radii in
-    [``r_min``, ``r_max``] (seeded), bonded where the gap is below ``bond_gap * r_min``.
-    What ``kn: auto`` in a model file and ``bemdem calibrate`` use."""
-    if kind in ("square", "hexagonal"):
-        return lattice_calibration(kind, E, nu, thickness, plane)
-    if kind != "random":
-        raise ModelError(f"unknown packing kind {kind!r} (square, hexagonal or random)")
-    from bemdem.dem.packing import Region2D, contact_pairs, random_packing
+    [``r_min``, ``r_max``] (seeded), bonded where the gap is below ``bond_gap * r_min`` or
+    the distance below ``bond_range (r_i + r_j)`` (:meth:`Bonds.from_packing`).  A lattice
+    with ``bond_range`` > 1 (of ``radius``) bonds more than its nearest neighbours, which
+    its formulas do not count: it takes the virtual test too.  What ``kn: auto`` in a
+    model file and ``bemdem calibrate`` use."""
+    from bemdem.dem.bonds import Bonds
+    from bemdem.dem.packing import Region2D, hexagonal_lattice, random_packing, square_lattice
 
-    if r_min is None or r_max is None:
-        raise ModelError("a random packing needs r_min and r_max to calibrate")
-    side = sample_diameters * (r_min + r_max)
-    pk = random_packing(Region2D.rectangle(0.0, 0.0, side, side), r_min, r_max, seed=seed)
-    pairs = contact_pairs(pk.positions, pk.radii, bond_gap * r_min)
-    return random_calibration(pk.positions, pk.radii, pairs, E, nu, thickness, plane)
+    if kind in ("square", "hexagonal") and bond_range <= 1.0:
+        return lattice_calibration(kind, E, nu, thickness, plane)
+    if kind not in ("square", "hexagonal", "random"):
+        raise ModelError(f"unknown packing kind {kind!r} (square, hexagonal or random)")
+    if kind == "random":
+        if r_min is None or r_max is None:
+            raise ModelError("a random packing needs r_min and r_max to calibrate")
+        side = sample_diameters * (r_min + r_max)
+        region = Region2D.rectangle(0.0, 0.0, side, side)
+        pk = random_packing(region, r_min, r_max, seed=seed)
+        r_small = r_min
+    else:
+        if radius is None:
+            raise ModelError("a lattice with a bond range above 1 needs its radius to "
+                             "calibrate")
+        side = sample_diameters * 2 * radius
+        region = Region2D.rectangle(0.0, 0.0, side, side)
+        pk = (square_lattice if kind == "square" else hexagonal_lattice)(region, radius)
+        r_small = radius
+    bonds = Bonds.from_packing(pk.positions, pk.radii, 1.0, 1.0, bond_gap * r_small,
+                               bond_range)
+    pairs = np.column_stack([bonds.i, bonds.j])
+    return random_calibration(pk.positions, pk.radii, pairs, E, nu, thickness, plane, kind)

@@ -79,7 +79,8 @@ class Simulation:
     ----------
     discs : the particle state (modified in place as the simulation runs)
     bonds : the bonds (modified in place: tangential forces, breaks)
-    law : spring constants, strengths and friction; unbonded pairs use ``law.kn``, ``law.kt``
+    law : spring constants, default strengths (for bonds without their own, see
+        :meth:`Bonds.set_strengths`) and friction; unbonded pairs use ``law.kn``, ``law.kt``
     damping : local (default, alpha = 0.7), viscous or none
     walls : optional rigid walls (same kn, kt and friction as the particles)
     dt : time step; default ``safety * dt_crit``; a step above ``dt_crit`` is refused
@@ -93,6 +94,7 @@ class Simulation:
         self.discs = discs
         self.bonds = bonds
         self.law = law
+        bonds.strengths_from(law)
         self.damping = damping or Damping()
         self.walls = list(walls)
         self.time = 0.0
@@ -338,7 +340,7 @@ class Simulation:
         half_skin = 0.5 * self.skin
         for k in range(n):
             K.bond_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, b.i, b.j, b.kn, b.kt,
-                          b.d0, b.c0, b.ft, b.state, law.tensile_strength, law.shear_strength,
+                          b.d0, b.c0, b.ft, b.state, b.tensile, b.cohesion, b.tan_phi,
                           law.friction, xi, xi, self.time, self.dt, self._bf, self._bmi,
                           self._bmj, b.t_break, b.x_break)
             if self._ci.shape[0]:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bemdem.dem.bonds import Bonds, ContactLaw
+from bemdem.dem.bonds import Bonds, ContactLaw, bond_areas, strength_factors
 from bemdem.dem.calibrate import Calibration, calibrate
 from bemdem.dem.packing import (
     Packing,
@@ -198,21 +198,23 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
                if bs.tolerance is not None and pk_spec.kind == "random" else 0.05)
         try:
             cal = calibrate(pk_spec.kind, float(mat.E), float(mat.nu), t, model.plane,
-                            pk_spec.r_min, pk_spec.r_max, pk_spec.seed, bond_gap=gap)
+                            pk_spec.r_min, pk_spec.r_max, pk_spec.seed, bond_gap=gap,
+                            bond_range=float(bs.range),
+                            radius=None if pk_spec.kind == "random" else float(pk.radii[0]))
         except ModelError as exc:
             raise ModelError(f"{label}.bonds.kn: auto: {exc}") from None
         kn = cal.kn if kn == "auto" else float(kn)
         kt = cal.kt if kt == "auto" else float(kt)
     r = pk.radii
     tol = float(bs.tolerance) if bs.tolerance is not None else 0.05 * float(r.min())
-    bonds = Bonds.from_packing(pk.positions, r, kn, kt, tol)
-    area = 2 * np.mean(r) * t  # bond cross-section 2 r t
+    bonds = Bonds.from_packing(pk.positions, r, kn, kt, tol, float(bs.range))
     law = ContactLaw(
         kn=kn, kt=kt,
-        tensile_strength=np.inf if bs.tensile_strength is None else bs.tensile_strength * area,
-        shear_strength=np.inf if bs.shear_strength is None else bs.shear_strength * area,
+        tensile_strength=_force(bs.tensile_strength, 2 * np.mean(r) * t),
+        shear_strength=_force(bs.shear_strength, 2 * np.mean(r) * t),
         friction=float(bs.friction),
     )
+    _bond_strengths(bonds, r, t, bs)
     if pk_spec.kind == "hexagonal":
         cell = 2 * np.sqrt(3) * float(pk_spec.radius) ** 2
     elif pk_spec.kind == "square":
@@ -220,6 +222,23 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
     else:
         cell = region.area() / len(pk)
     return pk, cal, bonds, law, cell, notes
+
+
+def _force(stress, area) -> float:
+    return np.inf if stress is None else float(stress) * float(np.mean(area))
+
+
+def _bond_strengths(bonds: Bonds, radii: np.ndarray, thickness: float, bs: BondSpec) -> None:
+    """Each bond's strengths from the stresses of ``bs`` on its own section
+    (:func:`bemdem.dem.bonds.bond_areas`), scattered by ``bs.strength_scatter``; the
+    ``mohr_coulomb`` law's ``tan(friction_angle)``."""
+    area = bond_areas(radii, bonds.i, bonds.j, thickness)
+    factor = strength_factors(bonds.n, float(bs.strength_scatter), int(bs.strength_seed))
+    tan_phi = np.tan(np.radians(float(bs.friction_angle))) if bs.law == "mohr_coulomb" else 0.0
+    bonds.set_strengths(
+        np.inf if bs.tensile_strength is None else float(bs.tensile_strength) * area * factor,
+        np.inf if bs.shear_strength is None else float(bs.shear_strength) * area * factor,
+        tan_phi)
 
 
 def build_dem(model: Model, name: str) -> DemSetup:

@@ -322,14 +322,15 @@ def _nodal_forces(mesh: FemMesh, ids: np.ndarray, edge, traction, pressure, t: f
 
 
 def _anchor(discs: Discs, bonds: Bonds, ids: np.ndarray, feet: np.ndarray,
-            free: np.ndarray):
+            free: np.ndarray, law: ContactLaw):
     """Append a fixed anchor disc at each foot point, bonded to disc ``ids`` by a bond of
     its centre-to-foot length ``d`` with the stiffnesses scaled by ``2 r / d`` (a bond of
     length ``2 r`` over a length ``d``).  ``free`` [k, 2]: components left free by the
     condition; the anchor bond's spring along a free direction is removed (a roller:
     the normal spring when the edge normal is free, the tangential one when the edge's
     direction is).  Anchors that slide would leave a soft mode of sliding anchors and
-    rotating discs, which grew unstable in long runs."""
+    rotating discs, which grew unstable in long runs.  The discs' bonds keep their
+    strengths; the anchor bonds take the law's."""
     n = discs.n
     k = len(ids)
     r = discs.radius[ids]
@@ -363,7 +364,12 @@ def _anchor(discs: Discs, bonds: Bonds, ids: np.ndarray, feet: np.ndarray,
                              "both components")
     kn = np.concatenate([bonds.kn, kn_b * scale * keep_n])
     kt = np.concatenate([bonds.kt, kt_b * scale * keep_t])
-    return new, Bonds.between(x0, pairs, kn, kt)
+    out = Bonds.between(x0, pairs, kn, kt)
+    bonds.strengths_from(law)
+    out.set_strengths(np.concatenate([bonds.tensile, np.full(k, law.tensile_strength)]),
+                      np.concatenate([bonds.cohesion, np.full(k, law.shear_strength)]),
+                      np.concatenate([bonds.tan_phi, np.zeros(k)]))
+    return new, out
 
 
 def _foot(edge, x: np.ndarray) -> np.ndarray:
@@ -412,7 +418,7 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
         disp = np.concatenate(anchor_disp)
         ids, first = np.unique(ids, return_index=True)
         feet, disp = feet[first], disp[first]
-        discs, bonds = _anchor(discs, bonds, ids, feet, np.isnan(disp))
+        discs, bonds = _anchor(discs, bonds, ids, feet, np.isnan(disp), p.law)
     n_all = discs.n
     dmask, dtarget = np.zeros((n_all, 2), bool), np.zeros((n_all, 2))
     if anchor_ids:

@@ -498,9 +498,15 @@ class PackingSpec(_Strict):
 
 
 class BondSpec(_Strict):
-    """Bond springs and strengths (Onate & Rojek 2004).  ``auto`` stiffnesses are
-    calibrated to the material's E and nu; strengths are stresses over the bond's
-    cross-section ``2 r t`` (r the mean radius of the pair); null never breaks."""
+    """Bond springs, law and strengths.  ``auto`` stiffnesses are calibrated to the
+    material's E and nu; strengths are stresses over each bond's own section
+    ``2 min(r_i, r_j) t``; null never breaks.  ``law: contact`` is Onate & Rojek's bond
+    (2004): broken when ``f_n > sigma_t A`` or ``|f_t| > tau A``; ``law: mohr_coulomb``
+    adds the bond friction angle, ``|f_t| > tau A + tan(phi_b) max(-f_n, 0)``
+    (Scholtès & Donzé 2013)."""
+
+    law: Literal["contact", "mohr_coulomb"] = Field(
+        default="contact", description="Bond law: contact or mohr_coulomb.")
 
     kn: Number | Literal["auto"] = Field(default="auto", description="Normal stiffness, N/m.")
     kt: Number | Literal["auto"] = Field(default="auto", description="Tangential, N/m.")
@@ -511,6 +517,24 @@ class BondSpec(_Strict):
         default=None, ge=0,
         description="Bond pairs with a gap up to this, m (default 5% of the smallest radius).",
     )
+    range: Number = Field(
+        default=1.0, ge=1.0, le=2.0,
+        description="Interaction range: also bond pairs closer than range (r_i + r_j).")
+    friction_angle: Number = Field(
+        default=0.0, ge=0.0, lt=90.0,
+        description="Bond friction angle phi_b, degrees (law: mohr_coulomb).")
+    strength_scatter: Number = Field(
+        default=0.0, ge=0.0, lt=1.0,
+        description="Coefficient of variation of the bonds' strengths (Weibull).")
+    strength_seed: int = Field(default=0, ge=0, description="Seed of the strength scatter.")
+
+    @model_validator(mode="after")
+    def _law_keys(self) -> BondSpec:
+        if self.law == "contact" and self.friction_angle != 0:
+            _raise_problems("BondSpec", [_problem(
+                ("friction_angle",), "needs law: mohr_coulomb (the contact law's shear "
+                "strength does not depend on the normal force)", self.friction_angle)])
+        return self
 
     @field_validator("kn", "kt")
     @classmethod

@@ -168,8 +168,8 @@ def damage_extent(setup, bins: int = 36) -> list[dict]:
 
 def unbreakable(setup) -> bool:
     """True when the subdomain's bonds cannot break (no finite strength)."""
-    law = setup.sim.law
-    return not (np.isfinite(law.tensile_strength) or np.isfinite(law.shear_strength))
+    b = setup.sim.bonds
+    return not (np.any(np.isfinite(b.tensile)) or np.any(np.isfinite(b.cohesion)))
 
 
 def _radial_lines(setup, model, partners: dict, c, a, s0, E, nu, rm0, rd) -> dict:

@@ -1,0 +1,21 @@
+"""The virtual laboratory: standard rock tests on a model's bonded material.
+
+``run_lab(test, model, subdomain)`` cuts a specimen (a 1:2 rectangle, or a disc for the
+Brazilian test) from a ``dem`` or ``dem_fem`` subdomain's material, packing and bonds,
+loads it with rigid platens at a quasi-static constant velocity past its peak, and
+returns a :class:`LabResult`: the stress-strain curve, the strength, E and nu from the
+elastic part, the crack initiation stress, broken bonds by mode, and the platens'
+agreement (the loading-rate check).  Tests: ``ucs``, ``brazilian``, ``tension``,
+``biaxial``.
+
+    from bemdem.lab import run_lab
+
+    res = run_lab("ucs", "my_model.yaml", "rock", width=30)
+    res.summary["peak_stress"], res.E, res.nu
+    res.curve            # pandas DataFrame (lab.csv)
+"""
+
+from bemdem.lab.procedure import COLUMNS, LabResult, run_lab
+from bemdem.lab.specimen import TESTS, Specimen, build_specimen
+
+__all__ = ["COLUMNS", "LabResult", "Specimen", "TESTS", "build_specimen", "run_lab"]
