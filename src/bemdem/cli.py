@@ -362,7 +362,7 @@ def lab(
         fit = s["elastic_fit"]
 
         def num(v, fmt="{:.4g}"):
-            return "-" if v is None else fmt.format(v)
+            return "-" if v is None else fmt.format(v + 0.0)  # no "-0"
 
         ci = s["crack_initiation"]["stress"]
         rows = [("peak stress (MPa)", num(s["peak_stress"] / 1e6)),
