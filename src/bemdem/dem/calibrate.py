@@ -190,8 +190,8 @@ def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float
     mean stress over the bonds whose midpoints lie in the interior window (the bounding
     box less twice the layer), divided by its area times ``thickness``, gives the
     constants by an isotropic least-squares fit.  Counting bonds by their midpoints biases
-    the result by about (bond length / window size): 1 to 2 % for a window of 30
-    diameters (measured on the hexagonal lattice against its closed form).
+    the result by about (bond length / window size), checked on the hexagonal lattice
+    against its closed form (benchmarks/README.md, "Figures quoted by docstrings").
     """
     pos = np.asarray(positions, float)
     r = np.asarray(radii, float)

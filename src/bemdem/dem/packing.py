@@ -558,9 +558,8 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None)
 
     Returns
     -------
-    Packing of kind ``"random"``.  Measured for ``r_max / r_min = 1.5-2`` in regions
-    50-500 ``r_max`` wide: packing fraction 0.81-0.83 (0.83 in the bulk, 0.90 for equal
-    radii), mean coordination 4.1-4.2 counting gaps <= 0.05 r_min.
+    Packing of kind ``"random"`` (its packing fraction and coordination are in
+    benchmarks/README.md, "Figures quoted by docstrings").
 
     Raises
     ------

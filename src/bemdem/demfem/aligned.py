@@ -1,9 +1,9 @@
 """FEM zones meshed in register with a lattice of discs across the overlap.
 
 The weighted DEM and the weighted FEM pass the same forces through the tie under a
-uniform strain when each element row holds whole rows of discs (measured: 1e-11 of the
-displacement aligned, 0.1 to 0.3% with the rows cutting the elements).  So when the FEM
-zone is a rectangle (of any orientation) whose end inside the discs is parallel to rows
+uniform strain when each element row holds whole rows of discs, and not when the rows cut
+the elements (benchmarks/README.md, "Figures quoted by docstrings").  So when the FEM zone
+is a rectangle (of any orientation) whose end inside the discs is parallel to rows
 of the lattice (rows of disc centres at least a radius apart: a square lattice's along
 its axes and diagonals, a hexagonal one's along its three directions and the three
 between them), :func:`aligned_zone` moves that end to the nearest boundary between two
@@ -16,8 +16,8 @@ given has no stable consistent weights (:func:`bemdem.demfem.overlap.affine_cons
 Where the lattice's rows along the overlap are in register (a square lattice along its
 axes), :func:`lattice_columns` puts the element columns on the lattice's columns too:
 where they do not match, no correction of the weights can be found (the bonds along the
-rows reach none of the fields a symmetric FE correction misses: measured 6e-6 to 3e-4
-off for elements of 1.2 to 1.8 diameters).
+rows reach none of the fields a symmetric FE correction misses; benchmarks/README.md,
+"Figures quoted by docstrings").
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def _disc_rows(positions: np.ndarray, fr: _Frame, r: float) -> np.ndarray | None
     if len(rows) < 2 or np.diff(rows).min() < 0.95 * r:
         # no rows along the end, or only a minor direction's, a square lattice's at
         # atan(1/3) or atan(2/3) (rows 0.63 r and 0.55 r apart): laid on those, the
-        # consistency correction is not found (measured), on the mesh as given it is
+        # consistency correction is not found, on the mesh as given it is
         return None
     return rows
 

@@ -94,10 +94,9 @@ def relax_prestrain(positions, radii, bonds: Bonds, strain, held) -> np.ndarray:
 
     On a calibrated lattice the right-hand side vanishes in the bulk.  A random packing's
     affine forces do not balance disc by disc and are stiffer than its relaxed response
-    (the Voigt bound: their Love-Weber stress was measured 8% and 15% above ``sigma_0`` in
-    x and y for radii 0.07 to 0.12 m under sigma_0 = (-5, -10) MPa), so forces read off the
-    affine state would overstate what a cut passes on.  A small shift (1e-12 of the mean
-    diagonal) keeps clusters with no held disc determinate.
+    (the Voigt bound; benchmarks/README.md, "Figures quoted by docstrings"), so forces
+    read off the affine state would overstate what a cut passes on.  A small shift (1e-12
+    of the mean diagonal) keeps clusters with no held disc determinate.
     """
     from scipy.sparse import identity
     from scipy.sparse.linalg import splu

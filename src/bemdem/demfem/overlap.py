@@ -629,9 +629,8 @@ def _correction_zone(mesh: FemMesh, x_tied: np.ndarray, gauss_weight: np.ndarray
     zone[elem_p] = True
     zone |= (gauss_weight < 1.0 - 1e-12).any(axis=1)
     # and the elements around them, where the FEM's weight is large: room for a
-    # correction that keeps it positive (measured: a square lattice at 40 degrees to the
-    # overlap with elements of 1.2 diameters, and a hexagonal one at 0 and 30 degrees with
-    # 1.2 and 1.8, found no stable correction without this ring and one with it)
+    # correction that keeps it positive (some inclined overlaps have no stable correction
+    # without this ring: benchmarks/README.md, "Figures quoted by docstrings")
     ring = np.zeros(nn, bool)
     ring[conn[zone].ravel()] = True
     zone |= ring[conn].any(axis=1)
@@ -829,9 +828,9 @@ def _stable(Bn, Bt, kn, kt, tied, tie, B, V, D, gauss_weight, extra, dofs, n, nn
     counted (Sylvester) from the pivots of a symmetric sparse factorisation ``L D L^T``
     of ``K + tol I``: the number of negative pivots is the number of eigenvalues of ``K``
     below ``-tol``, in one sparse factorisation, about linear in the size for a 2D
-    model.  A shift-invert ``eigsh`` for the lowest eigenvalues was tried first: it
-    needs thousands of iterations where the model's low modes cluster near zero (a large
-    DEM), 57 s for the tunnel example's 15 000 dofs against 0.1 s for the factorisation.
+    model.  A shift-invert ``eigsh`` for the lowest eigenvalues is not used: it needs
+    thousands of iterations where the model's low modes cluster near zero (a large DEM;
+    the timings are in benchmarks/README.md, "Figures quoted by docstrings").
     """
     from scipy.sparse.linalg import eigsh, splu
 

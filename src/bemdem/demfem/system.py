@@ -372,8 +372,8 @@ class DemFemSystem:
 
         Systems of fewer than ``SERIAL_BELOW`` particles and nodes run the kernels on one
         thread: there the fork-join of a parallel kernel costs more than its work, and on
-        a busy machine it waits for the slowest thread (measured: 40 us per step idle on
-        two threads, ten times that with another process on the second core).
+        a busy machine it waits for the slowest thread (benchmarks/README.md, "Figures
+        quoted by docstrings").
         """
         small = self.sim.discs.n + self.fem.u.shape[0] < SERIAL_BELOW
         threads = numba.get_num_threads()
