@@ -13,7 +13,7 @@ import argparse
 import os
 import time
 
-from bemdem.lab import run_lab
+from bemdem.laboratory import run_lab
 
 
 def model(kind: str) -> dict:

@@ -16,8 +16,9 @@ The Python API::
     result.probes                         # a pandas DataFrame (probes.csv)
     result.subdomains["rock"]["u"]        # numpy arrays per subdomain
     u, stress = result.evaluate([[3.0, 0.0]])
+    ucs = bemdem.lab("ucs", model, "near")   # a virtual laboratory test of a subdomain's rock
 
-``load_model``, ``Model``, ``run``, ``Result``, ``StopRun`` and ``events`` are loaded on
+``load_model``, ``Model``, ``run``, ``Result``, ``StopRun``, ``events`` and ``lab`` are loaded on
 first use, so that ``import bemdem`` (and the command line's ``--help``) stays quick.
 """
 
@@ -35,7 +36,7 @@ if "NUMBA_THREADING_LAYER" not in _os.environ and "NUMBA_THREADING_LAYER_PRIORIT
 
 __version__ = "0.1.0"
 
-__all__ = ["load_model", "Model", "run", "Result", "StopRun", "events", "__version__"]
+__all__ = ["load_model", "Model", "run", "Result", "StopRun", "events", "lab", "__version__"]
 
 _LAZY = {
     "load_model": ("bemdem.model.load", "load_model"),
@@ -44,6 +45,7 @@ _LAZY = {
     "Result": ("bemdem.runner.result", "Result"),
     "StopRun": ("bemdem.runner.events", "StopRun"),
     "events": ("bemdem.runner.events", None),
+    "lab": ("bemdem.laboratory", "run_lab"),
 }
 
 

@@ -346,7 +346,7 @@ def lab(
 ) -> None:
     """Run a virtual laboratory test (UCS, Brazilian, direct tension, biaxial) on a
     subdomain's bonded material: lab.json, lab.csv, lab.png, lab_damage.png."""
-    from bemdem.lab import run_lab
+    from bemdem.laboratory import run_lab
     from bemdem.model.load import load_model
 
     m = load_model(model, set_ or ())

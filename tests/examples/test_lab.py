@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from bemdem.cli import app
-from bemdem.lab import COLUMNS
+from bemdem.laboratory import COLUMNS
 
 runner = CliRunner()
 BRITTLE = ["--set", "subdomains.block.bonds.tensile_strength=5e7",

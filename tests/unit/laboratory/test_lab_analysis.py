@@ -4,7 +4,7 @@ elastic fit, crack initiation, platen agreement."""
 import numpy as np
 import pytest
 
-from bemdem.lab import analysis as A
+from bemdem.laboratory import analysis as A
 
 
 def test_brazilian_strength_is_2p_over_pi_d_t():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from bemdem.errors import ModelError
-from bemdem.lab import COLUMNS, run_lab
-from bemdem.lab.analysis import brazilian_strength
+from bemdem.laboratory import COLUMNS, run_lab
+from bemdem.laboratory.analysis import brazilian_strength
 
 R = 0.001
 

@@ -1,8 +1,8 @@
 """The virtual laboratory's procedure: build, confine, load past the peak, measure.
 
 ``run_lab(test, model, subdomain)`` cuts a specimen from a model's bonded material
-(:mod:`bemdem.lab.specimen`), loads it with rigid platens at a constant velocity
-(:mod:`bemdem.lab.platens`) and records, every ``interval`` steps: the axial, lateral and
+(:mod:`bemdem.laboratory.specimen`), loads it with rigid platens at a constant velocity
+(:mod:`bemdem.laboratory.platens`) and records, every ``interval`` steps: the axial, lateral and
 volumetric strain, the axial stress, both platens' forces and the broken bonds by mode.
 It stops when the load has fallen below ``post_peak`` times its peak with bonds broken
 (at least 3 and 0.5% of them since the loading began),
@@ -30,9 +30,9 @@ import numpy as np
 
 from bemdem.dem.driver import ramp_and_hold
 from bemdem.errors import ModelError
-from bemdem.lab import analysis as A
-from bemdem.lab.platens import LayerPlatens, WallPlatens
-from bemdem.lab.specimen import TESTS, Specimen, build_specimen
+from bemdem.laboratory import analysis as A
+from bemdem.laboratory.platens import LayerPlatens, WallPlatens
+from bemdem.laboratory.specimen import TESTS, Specimen, build_specimen
 from bemdem.model.load import load_model
 from bemdem.model.schema import Model
 
@@ -62,7 +62,7 @@ class LabResult:
     message : what the status means for this test
     summary : the ``lab.json`` dict
     curve : pandas DataFrame with :data:`COLUMNS` (``lab.csv``)
-    specimen : the :class:`~bemdem.lab.specimen.Specimen` in its final state (its
+    specimen : the :class:`~bemdem.laboratory.specimen.Specimen` in its final state (its
         ``sim`` holds discs, bonds, forces)
     files : paths written (empty without ``out``)
     """
@@ -161,11 +161,11 @@ def run_lab(test: str, model, subdomain: str, *, out: str | Path | None = None,
         ``summary["peak_stress"]`` is a positive magnitude: the axial stress at the peak
         (ucs, biaxial: compressive ``sigma_1``), the tensile strength (tension), or
         ``2 P / (pi D t)`` (brazilian, ``P`` the platen force at the peak).  ``E`` and
-        ``nu`` are the material's (see :func:`bemdem.lab.analysis.in_plane_to_material`:
+        ``nu`` are the material's (see :func:`bemdem.laboratory.analysis.in_plane_to_material`:
         in plane strain ``nu = nu' / (1 + nu')``, ``E = E' (1 - nu^2)`` from the
         measured in-plane ``E'``, ``nu'``), fitted between 10% and 50% of the peak load
         (the deviator in biaxial); none for brazilian.  ``crack_initiation`` is defined
-        in :func:`bemdem.lab.analysis.crack_initiation`.
+        in :func:`bemdem.laboratory.analysis.crack_initiation`.
 
     Raises
     ------
@@ -324,7 +324,7 @@ def _run(test, m, subdomain, out, width, confinement, seed, velocity, transits,
     if test == "brazilian":
         result.specimen.setup.sim = sim  # the simulation with the walls
     if out is not None:
-        from bemdem.lab.report import write_lab
+        from bemdem.laboratory.report import write_lab
 
         result.files = write_lab(Path(out), result)
     return result

@@ -8,14 +8,14 @@ elastic part, the crack initiation stress, broken bonds by mode, and the platens
 agreement (the loading-rate check).  Tests: ``ucs``, ``brazilian``, ``tension``,
 ``biaxial``.
 
-    from bemdem.lab import run_lab
+    from bemdem.laboratory import run_lab
 
     res = run_lab("ucs", "my_model.yaml", "rock", width=30)
     res.summary["peak_stress"], res.E, res.nu
     res.curve            # pandas DataFrame (lab.csv)
 """
 
-from bemdem.lab.procedure import COLUMNS, LabResult, run_lab
-from bemdem.lab.specimen import TESTS, Specimen, build_specimen
+from bemdem.laboratory.procedure import COLUMNS, LabResult, run_lab
+from bemdem.laboratory.specimen import TESTS, Specimen, build_specimen
 
 __all__ = ["COLUMNS", "LabResult", "Specimen", "TESTS", "build_specimen", "run_lab"]

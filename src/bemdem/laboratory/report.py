@@ -45,7 +45,7 @@ def plot_curve(path: Path, result) -> Path:
     test = result.test
     sign = 1.0 if test == "tension" else -1.0
     if test == "brazilian":
-        from bemdem.lab.analysis import brazilian_strength
+        from bemdem.laboratory.analysis import brazilian_strength
 
         spec = result.summary["specimen"]
         force = -0.5 * (c["force_top"] + c["force_bottom"])
