@@ -14,7 +14,8 @@ from bemdem.elastic import Elastic
 from bemdem.errors import GeometryError, ModelError
 from bemdem.model.schema import BemSubdomain, CircleCurve, Model
 
-__all__ = ["build_bem_region", "build_regions", "build_dems", "require_supported"]
+__all__ = ["build_bem_region", "build_regions", "build_dems", "require_supported",
+           "require_held"]
 
 
 def _curve_spec(curve, label: str, divisions: dict | None = None) -> CurveSpec:
@@ -106,4 +107,21 @@ def require_supported(regions: dict[str, BemRegion]) -> None:
                 f"subdomains.{name}: the region floats (its displacement conditions do not stop "
                 "rigid-body motion); add displacement conditions, e.g. {on: EDGE, "
                 "displacement: [0, 0]}"
+            )
+
+
+def require_held(model: Model) -> None:
+    """Raise for a DEM or DEM/FEM subdomain that floats: no displacement condition of its
+    own and no interface to a subdomain that could hold it (as :func:`require_supported`
+    refuses a BEM region solved alone).  A coupled one is left to the solving sequence,
+    which refuses a floating island of coupled subdomains."""
+    coupled = {s for iface in model.interfaces for s in iface.between}
+    for name, sub in model.subdomains.items():
+        if sub.type not in ("dem", "dem_fem") or name in coupled:
+            continue
+        if not any(c.displacement is not None for c in sub.conditions):
+            raise ModelError(
+                f"subdomains.{name}: the subdomain floats (it has no displacement condition, "
+                "and no interface couples it to another subdomain); add displacement "
+                "conditions, e.g. {on: EDGE, displacement: [0, 0]}"
             )

@@ -88,19 +88,32 @@ class DemFemSetup:
     def sim(self):
         return self.system.sim
 
+    def _tol(self) -> float:
+        return 1e-9 * max(self.dem_region.scale(), self.fem_region.scale())
+
+    def _in_opening(self, p: np.ndarray, margin: float) -> np.ndarray:
+        """Points inside the excavated opening, farther than ``margin`` from its wall."""
+        if self.excavation is None:
+            return np.zeros(len(p), bool)
+        return self.excavation.region.contains(p, margin=margin)
+
     def contains(self, points) -> np.ndarray:
-        """Points in the DEM region or the FEM zone (closed)."""
+        """Points in the DEM region or the FEM zone (closed), the excavated opening (open)
+        left out: its discs are gone."""
         p = np.atleast_2d(np.asarray(points, float))
-        return self.bridging.in_dem(p) | self.bridging.in_fem(p)
+        return ((self.bridging.in_dem(p) | self.bridging.in_fem(p))
+                & ~self._in_opening(p, self._tol()))
 
     def classify(self, points) -> np.ndarray:
-        """INSIDE, ON (the boundary, within 1e-9 of the size) or OUTSIDE, as for BEM."""
+        """INSIDE, ON (the boundary, within 1e-9 of the size) or OUTSIDE, as for BEM; a
+        point in the excavated opening is OUTSIDE, one on its wall ON."""
         from bemdem.bem.interior import INSIDE, ON_BOUNDARY, OUTSIDE
 
         p = np.atleast_2d(np.asarray(points, float))
-        tol = 1e-9 * max(self.dem_region.scale(), self.fem_region.scale())
-        strict = (self.dem_region.contains(p, margin=tol)
-                  | self.fem_region.contains(p, margin=tol))
+        tol = self._tol()
+        strict = ((self.dem_region.contains(p, margin=tol)
+                   | self.fem_region.contains(p, margin=tol))
+                  & ~self._in_opening(p, -tol))
         near = self.contains(p)
         return np.where(strict, INSIDE, np.where(near, ON_BOUNDARY, OUTSIDE))
 

@@ -91,6 +91,67 @@ def _construct_mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = Fal
 
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
+#: Most values (scalars, lists, mappings) a document's aliases may add to those it writes.
+MAX_NODES = 100_000
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.SequenceNode):
+        return node.value
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
+
+
+def _check_expansion(root: yaml.Node) -> None:
+    """Refuse a document whose aliases add more than :data:`MAX_NODES` values to those it
+    writes out, or that refers to itself (an alias inside its own anchor).
+
+    An alias is the node of its anchor again, so the composed graph stays small while the
+    value it stands for (what validation and error messages walk) grows as a product of
+    the aliases' fan-outs: nine levels of nine aliases are 9^9 values.  Each node's
+    expanded size is counted once (memoised) and capped, so the count is linear in the
+    document's size.
+    """
+    seen: set[int] = set()
+    todo = [root]
+    while todo:
+        node = todo.pop()
+        if id(node) not in seen:
+            seen.add(id(node))
+            todo.extend(_children(node))
+    cap = MAX_NODES + len(seen)
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        if done:
+            active.discard(key)
+            sizes[key] = size = min(1 + sum(sizes[id(c)] for c in _children(node)), cap + 1)
+            if size > cap:
+                raise yaml.constructor.ConstructorError(
+                    None, None,
+                    f"aliases expand the document by more than {MAX_NODES} values (an alias "
+                    "bomb?); write the values out, or refer to fewer", node.start_mark)
+        elif key in active:
+            raise yaml.constructor.ConstructorError(
+                None, None, "an alias refers to a value that contains it (a recursive "
+                "structure)", node.start_mark)
+        elif key not in sizes:
+            active.add(key)
+            stack.append((node, True))
+            stack.extend((c, False) for c in reversed(_children(node)))
+
+
+def _construct_document(loader: _Loader, node: yaml.Node) -> Any:
+    _check_expansion(node)
+    return yaml.SafeLoader.construct_document(loader, node)
+
+
+_Loader.construct_document = _construct_document
+
 
 def _yaml_load(text: str, where: str) -> Any:
     try:
@@ -381,18 +442,42 @@ def _message(err: dict[str, Any]) -> str:
     return message
 
 
-def _fmt_value(value: Any, limit: int = 60) -> str:
+def _fmt_pieces(value: Any, budget: int):
+    """The text of ``value`` in pieces, lists and mappings walked lazily, so that a huge
+    value is never formatted whole (``budget``: about how many characters are wanted)."""
     if value is None:
-        text = "null"
+        yield "null"
     elif isinstance(value, bool):
-        text = "true" if value else "false"
-    elif isinstance(value, float) and value.is_integer() and abs(value) < 1e16:
-        text = repr(value)
+        yield "true" if value else "false"
     elif isinstance(value, list | tuple):
-        text = "[" + ", ".join(_fmt_value(v, limit) for v in value) + "]"
+        yield "["
+        for k, v in enumerate(value):
+            if k:
+                yield ", "
+            yield from _fmt_pieces(v, budget)
+        yield "]"
+    elif isinstance(value, dict):
+        yield "{"
+        for k, (key, v) in enumerate(value.items()):
+            if k:
+                yield ", "
+            yield from _fmt_pieces(key, budget)
+            yield ": "
+            yield from _fmt_pieces(v, budget)
+        yield "}"
+    elif isinstance(value, str) and len(value) > budget:
+        yield repr(value[: budget + 1])[:-1]  # no closing quote: it is cut
     else:
-        text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+        yield repr(value)
+
+
+def _fmt_value(value: Any, limit: int = 60) -> str:
+    text = ""
+    for piece in _fmt_pieces(value, limit):
+        text += piece
+        if len(text) > limit:
+            return text[: limit - 3] + "..."
+    return text
 
 
 def _unwrap(tp: Any) -> tuple[Any, list[Any]]:

@@ -51,6 +51,9 @@ __all__ = [
     "CHECK_ERROR_TYPE",
 ]
 
+#: Most particle VTK snapshots a DEM or DEM/FEM subdomain may ask for.
+MAX_SNAPSHOTS = 1000
+
 #: pydantic error type of the cross-field checks written here.
 CHECK_ERROR_TYPE = "bemdem_check"
 
@@ -339,6 +342,32 @@ class Condition(_Strict):
 # --------------------------------------------------------------------------- subdomains
 
 
+def _duplicate_conditions(conditions, names) -> list[InitErrorDetails]:
+    """A problem for every second displacement, or second traction or pressure, on one edge
+    name (of ``names``): an edge takes at most one of each, as a BEM edge does."""
+    problems: list[InitErrorDetails] = []
+    displacement_at: dict[str, int] = {}
+    load_at: dict[str, int] = {}
+    for k, cond in enumerate(conditions):
+        if cond.on not in names:
+            continue
+        seen = displacement_at if cond.kind == "displacement" else load_at
+        what = "a displacement" if cond.kind == "displacement" else "a traction or pressure"
+        if cond.on in seen:
+            problems.append(
+                _problem(
+                    ("conditions", k, "on"),
+                    f"edge name {cond.on!r} already has {what} condition "
+                    f"(conditions.{seen[cond.on]})",
+                    cond.on,
+                )
+            )
+        else:
+            seen[cond.on] = k
+    return problems
+
+
+
 class BemSubdomain(_Strict):
     """Boundary element region bounded by closed curves.
 
@@ -373,32 +402,11 @@ class BemSubdomain(_Strict):
     @model_validator(mode="after")
     def _check(self) -> BemSubdomain:
         names = self.edge_names()
-        problems: list[InitErrorDetails] = []
-        displacement_at: dict[str, int] = {}
-        load_at: dict[str, int] = {}
-        for k, cond in enumerate(self.conditions):
-            if cond.on not in names:
-                problems.append(
-                    _problem(
-                        ("conditions", k, "on"),
-                        f"no edge named {cond.on!r} in this subdomain; edge names: {_join(names)}",
-                        cond.on,
-                    )
-                )
-                continue
-            seen = displacement_at if cond.kind == "displacement" else load_at
-            what = "a displacement" if cond.kind == "displacement" else "a traction or pressure"
-            if cond.on in seen:
-                problems.append(
-                    _problem(
-                        ("conditions", k, "on"),
-                        f"edge name {cond.on!r} already has {what} condition "
-                        f"(conditions.{seen[cond.on]})",
-                        cond.on,
-                    )
-                )
-            else:
-                seen[cond.on] = k
+        problems = [_problem(("conditions", k, "on"),
+                             f"no edge named {c.on!r} in this subdomain; edge names: "
+                             f"{_join(names)}", c.on)
+                    for k, c in enumerate(self.conditions) if c.on not in names]
+        problems += _duplicate_conditions(self.conditions, names)
         _raise_problems("BemSubdomain", problems)
         return self
 
@@ -597,12 +605,14 @@ class DemSubdomain(_Strict):
         description="Per edge name: displacement (discs within a radius of the edge), "
         "traction or pressure (forces on those discs, by tributary length).",
     )
-    snapshots: int = Field(default=1, ge=1, description="VTK snapshots over the run.")
+    snapshots: int = Field(default=1, ge=1, le=MAX_SNAPSHOTS,
+                           description="VTK snapshots over the run (at most 1000).")
 
     @model_validator(mode="after")
     def _check(self) -> DemSubdomain:
-        _raise_problems("DemSubdomain",
-                        _unknown_edges(self.conditions, self.edge_names(), "no edge"))
+        names = self.edge_names()
+        _raise_problems("DemSubdomain", _unknown_edges(self.conditions, names, "no edge")
+                        + _duplicate_conditions(self.conditions, names))
         return self
 
     def edge_names(self) -> set[str]:
@@ -715,15 +725,18 @@ class DemFemSubdomain(_Strict):
         "the disc layer next to it, anchored at the edge), traction or pressure (nodal forces "
         "and disc forces by tributary length, shared by the bridging weights).",
     )
-    snapshots: int = Field(default=1, ge=1, description="VTK snapshots over the run.")
+    snapshots: int = Field(default=1, ge=1, le=MAX_SNAPSHOTS,
+                           description="VTK snapshots over the run (at most 1000).")
     excavation: ExcavationSpec | None = Field(
         default=None, description="An opening excavated in stages (needs an in-situ stress "
         "and an infinite BEM neighbour).")
 
     @model_validator(mode="after")
     def _check(self) -> DemFemSubdomain:
-        _raise_problems("DemFemSubdomain", _unknown_edges(self.conditions, self.edge_names(),
-                                                          "neither mesh has an edge"))
+        names = self.edge_names()
+        _raise_problems("DemFemSubdomain",
+                        _unknown_edges(self.conditions, names, "neither mesh has an edge")
+                        + _duplicate_conditions(self.conditions, names))
         return self
 
     def edge_names(self) -> set[str]:
@@ -753,6 +766,81 @@ class Interface(_Strict):
 # --------------------------------------------------------------------------- coupling
 
 
+def _reject_bool_int(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("expected an integer, not a boolean")
+    return value
+
+
+#: An integer; booleans are not.
+Count = Annotated[int, BeforeValidator(_reject_bool_int)]
+
+
+class ConstantAccelerator(_Strict):
+    """Constant under-relaxation (paper eq. 25): :class:`bemdem.coupling.Constant`."""
+
+    type: Literal["constant"] = Field(description="Accelerator type.")
+    alpha: Number = Field(gt=0, le=1, description="Relaxation factor, 0 < alpha <= 1.")
+
+
+class AitkenAccelerator(_Strict):
+    """Aitken's dynamic relaxation: :class:`bemdem.coupling.Aitken`."""
+
+    type: Literal["aitken"] = Field(description="Accelerator type.")
+    initial: Number = Field(default=0.5, gt=0, le=1,
+                            description="First relaxation factor, 0 < initial <= 1.")
+    max_omega: Number | None = Field(default=None, gt=0,
+                                     description="Clip |omega| to this (> 0), or null.")
+
+
+class IqnIlsAccelerator(_Strict):
+    """Interface quasi-Newton, least-squares inverse Jacobian: :class:`bemdem.coupling.IQNILS`."""
+
+    type: Literal["iqn-ils"] = Field(description="Accelerator type.")
+    initial_relaxation: Number = Field(
+        default=0.1, gt=0, le=1, description="Relaxation without columns, 0 < . <= 1.")
+    reuse: Count = Field(default=0, ge=0, description="Load steps whose columns are kept.")
+    filter_eps: Number = Field(default=1e-8, ge=0, lt=1,
+                               description="QR1 filter threshold, 0 <= . < 1.")
+    max_columns: Count | None = Field(default=None, ge=1,
+                                      description="Most columns kept (>= 1), or null.")
+
+
+#: Accelerator type -> the schema of its keys (those of the class's constructor).
+ACCELERATORS: dict[str, type[_Strict]] = {
+    "constant": ConstantAccelerator, "aitken": AitkenAccelerator, "iqn-ils": IqnIlsAccelerator}
+
+
+def _accelerator_problems(value: dict[str, Any]) -> tuple[dict[str, Any], list]:
+    """The accelerator mapping with its values checked (only the keys given), and the
+    problems, located under ``coupling.accelerator``."""
+    kind = value.get("type")
+    types_ = ", ".join(ACCELERATORS)
+    if kind is None:
+        return value, [_problem(("type",), f"required key missing (one of: {types_})", value)]
+    if not isinstance(kind, str) or kind not in ACCELERATORS:
+        return value, [_problem(("type",), f"unknown accelerator type (one of: {types_})",
+                                kind)]
+    spec = ACCELERATORS[kind]
+    try:
+        checked = spec.model_validate(value)
+    except ValidationError as exc:
+        problems: list[InitErrorDetails] = []
+        for err in exc.errors(include_url=False):
+            if err["type"] == "extra_forbidden":
+                problems.append(_problem(
+                    err["loc"], f"unknown key for type {kind!r} (allowed: "
+                    f"{', '.join(spec.model_fields)})", err["input"]))
+            else:
+                detail: InitErrorDetails = {"type": err["type"], "loc": err["loc"],
+                                            "input": err["input"]}
+                if err.get("ctx"):
+                    detail["ctx"] = err["ctx"]
+                problems.append(detail)
+        return value, problems
+    return checked.model_dump(exclude_unset=True), []
+
+
 class CouplingSpec(_Strict):
     """The iterative coupling of the subdomains (paper section 4.3)."""
 
@@ -760,12 +848,22 @@ class CouplingSpec(_Strict):
         default="iterative", description="Iterate the subdomains (condensed: not yet).")
     accelerator: dict[str, Any] = Field(
         default_factory=lambda: {"type": "iqn-ils"},
-        description="{type: constant, alpha} (eq. 25) | {type: aitken, initial} | "
-                    "{type: iqn-ils, initial_relaxation, reuse, filter_eps}.")
+        description="{type: constant, alpha} (eq. 25) | {type: aitken, initial, max_omega} | "
+                    "{type: iqn-ils, initial_relaxation, reuse, filter_eps, max_columns}; "
+                    "the keys are checked against the type's (ACCELERATORS).")
     beta: Number = Field(default=1.0, gt=0, le=1,
                          description="Relaxation of the interface forces (eq. 26).")
     tolerance: Number = Field(default=1.0e-4, gt=0, description="Eq. 24 tolerance.")
     max_iterations: int = Field(default=50, ge=1, description="Iteration limit.")
+
+    @field_validator("accelerator")
+    @classmethod
+    def _check_accelerator(cls, value: dict[str, Any]) -> dict[str, Any]:
+        # kept a mapping (the runner hands it to accelerator_from_config), checked here so
+        # that a typo fails `bemdem check` at its key, not the run after the build
+        checked, problems = _accelerator_problems(value)
+        _raise_problems("accelerator", problems)
+        return checked
 
 
 # --------------------------------------------------------------------------- output
@@ -944,6 +1042,12 @@ class Model(_Strict):
                         sub.material,
                     )
                 )
+        ref = self.reference
+        if ref is not None and ref.kind == "uniaxial" and ref.material not in self.materials:
+            problems.append(_problem(
+                ("reference", ref.kind, "material"),
+                f"no material named {ref.material!r}; materials: {_join(self.materials)}",
+                ref.material))
         for k, iface in enumerate(self.interfaces):
             a, b = iface.between
             missing = [s for s in (a, b) if s not in self.subdomains]
@@ -977,5 +1081,20 @@ class Model(_Strict):
                             iface.on,
                         )
                     )
+                    continue
+                sub = self.subdomains[s]
+                if sub.type == "dem":
+                    problems.append(_problem(
+                        ("interfaces", k, "between"),
+                        f"subdomain {s!r} is of type dem; a `dem` subdomain has no FEM zone "
+                        "to couple through, use `dem_fem`", list(iface.between)))
+                for j, cond in enumerate(sub.conditions):
+                    if cond.on == iface.on and cond.displacement is not None:
+                        problems.append(_problem(
+                            ("subdomains", s, sub.type, "conditions", j, "on"),
+                            f"a displacement condition on edge {iface.on!r}, which is also "
+                            f"the interface interfaces.{k} (between {a!r} and {b!r}): the "
+                            "coupling sets the displacement there; drop the condition or the "
+                            "interface", cond.on))
         _raise_problems("Model", problems)
         return self

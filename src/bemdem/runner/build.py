@@ -3,25 +3,27 @@
 From a validated model: the element counts that put interface edges on a square
 lattice's columns (:func:`lattice_divisions`), the BEM regions, the element counts of the
 FEM zones' interface edges (:func:`interface_divisions`), the in-situ stress's admissibility
-(:func:`check_insitu`), the DEM and DEM/FEM subdomains, and the owner of every probe
-(:func:`locate_probes`).
+(:func:`check_insitu`), the supports of the subdomains solved alone, the DEM and DEM/FEM
+subdomains, and the owner of every probe (:func:`locate_probes`).  :func:`check_out` tests
+an output folder.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from bemdem.bem.interior import INSIDE, OUTSIDE
 from bemdem.dem.packing import axis_rectangle, fitted_columns
 from bemdem.errors import ModelError
-from bemdem.model.build import build_dems, build_regions, require_supported
+from bemdem.model.build import build_dems, build_regions, require_held, require_supported
 from bemdem.model.schema import Model
 from bemdem.runner.kinds import kind_of
 
 __all__ = ["Built", "build", "check_model", "lattice_divisions", "interface_divisions",
-           "check_insitu", "locate_probes"]
+           "check_insitu", "locate_probes", "check_out"]
 
 
 @dataclass
@@ -55,17 +57,28 @@ class Built:
 
 
 def build(model: Model) -> Built:
-    """Build every subdomain of ``model`` and locate its probes."""
+    """Build every subdomain of ``model`` and locate its probes.
+
+    The in-situ stress is checked first; then each kind of subdomain is built and, when
+    solved alone, refused if it floats (a BEM region before the discs are packed, a DEM
+    or DEM/FEM subdomain after its geometry is built, so that its own errors come first);
+    a probe outside every subdomain (in an excavated opening too) last.
+    """
     notes: list[str] = []
     divisions = None
+    check_insitu(model)
     if model.interfaces:
         bem_div, notes = lattice_divisions(model)
         regions = build_regions(model, bem_div)
         divisions = interface_divisions(model, regions)
     else:
         regions = build_regions(model)
-    check_insitu(model)
+    # a region solved alone that floats is refused before the discs are packed (and before
+    # any coupled solve, after which the run would otherwise find it)
+    coupled = {s for iface in model.interfaces for s in iface.between}
+    require_supported({n: r for n, r in regions.items() if n not in coupled})
     dems = build_dems(model, divisions)
+    require_held(model)  # after the geometry's own errors, as for the BEM regions
     probes = locate_probes(model, regions, dems)
     for name, reg in regions.items():
         notes += [f"{name}: {n}" for n in reg.mesh.notes]
@@ -193,7 +206,7 @@ def locate_probes(model: Model, regions: dict,
             inside = [rn for rn in holders if codes[rn][j] == INSIDE]
             key = f"output.probes.{k}.points.{j} {p.tolist()} ('{probe.name}')"
             if not holders:
-                bad.append(key)
+                bad.append(key + _in_opening(p, dems or {}))
             elif inside and len(holders) > 1:
                 raise ModelError(
                     f"{key} lies in subdomains {', '.join(repr(h) for h in holders)}, which "
@@ -204,6 +217,50 @@ def locate_probes(model: Model, regions: dict,
         raise ModelError("probe point(s) outside every region: " + "; ".join(bad[:10]))
     return out
 
+
+
+def _in_opening(point: np.ndarray, dems: dict) -> str:
+    """`` (in the opening excavated from subdomains.NAME)`` if ``point`` lies there."""
+    for name, setup in dems.items():
+        exc = getattr(setup, "excavation", None)
+        if exc is not None and bool(exc.region.contains(point[None, :])[0]):
+            return f" (in the opening excavated from subdomains.{name})"
+    return ""
+
+
+def check_out(folder) -> Path:
+    """Make sure the output folder ``folder`` can be written, before anything is solved:
+    it is created if missing (with its parents), and a file is written into it and removed.
+
+    For a caller that takes an ``--out`` and wants it tested before it builds or solves
+    anything (the run's outputs, :class:`bemdem.runner.outputs.Outputs`, create and lock
+    their folder before the build; ``bemdem check`` takes no folder today).
+
+    Raises
+    ------
+    ModelError
+        Naming ``--out`` and the folder: it exists and is not a folder, it cannot be
+        created, or it cannot be written.
+    """
+    import os
+    import tempfile
+
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise ModelError(f"--out {path}: exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ModelError(f"--out {path}: cannot create the folder ({exc.strerror or exc})"
+                         ) from None
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".bemdem-write-check-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ModelError(f"--out {path}: cannot write into the folder "
+                         f"({exc.strerror or exc})") from None
+    return path
 
 
 def check_model(model: Model) -> list[str]:

@@ -59,9 +59,9 @@ subdomains:
     material: soft
     boundary:
       polygon: [[0, 0], [4, 0], [4, 4], [0, 4]]
-      name: bottom
+      name: hole
 interfaces:
-  - {between: [s, far], on: bottom}
+  - {between: [s, far], on: hole}
 output:
   probes:
     - {name: line, points: [[1, 1], [3, 3]]}
