@@ -4,7 +4,8 @@ the Python API (:func:`bemdem.run`, :func:`bemdem.load_model`).
 Errors that are the user's (:class:`bemdem.errors.BemdemError`) are printed in red on
 stderr without a traceback and exit with code 2; anything else is an internal error
 (exit code 1, traceback only with ``BEMDEM_DEBUG=1``).  A coupled run that does not
-converge within ``max_iterations`` writes its results and exits with code 3.
+converge within ``max_iterations`` writes its results and exits with code 3; Ctrl-C writes
+the summary (``status: interrupted``) and exits with code 130 after one line.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ __all__ = ["app", "main"]
 EXIT_FAILED = 1
 EXIT_NOT_CONVERGED = 3
 EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report Ctrl-C
 
 app = typer.Typer(
     name="bemdem",
@@ -57,8 +59,11 @@ def _guarded(func: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
-        except (typer.Exit, typer.Abort, typer.TyperException, KeyboardInterrupt):
+        except (typer.Exit, typer.Abort, typer.TyperException):
             raise
+        except KeyboardInterrupt:
+            _error("interrupted (Ctrl-C)")
+            raise typer.Exit(EXIT_INTERRUPTED) from None
         except BemdemError as exc:
             _error(f"error: {exc}")
             raise typer.Exit(EXIT_USER_ERROR) from None
@@ -143,6 +148,14 @@ def run(
             show_default=False,
         ),
     ] = None,
+    overwrite: Annotated[
+        bool,
+        typer.Option(
+            "--overwrite",
+            help="Replace another run's results in the output folder (only the files its "
+            "summary.json lists, the summary and state/ are removed).",
+        ),
+    ] = False,
 ) -> None:
     """Run a model and write its outputs."""
     from bemdem.model.load import load_model
@@ -162,17 +175,39 @@ def run(
         target = out_dir if out_dir is not None else Path("bemdem-out") / m.name
     from bemdem.runner import run_model
 
-    summary = run_model(m, out_dir=target, quiet=quiet, resume=resume is not None)
+    extra = {"overwrite": True} if overwrite else {}
+    try:
+        summary = run_model(m, out_dir=target, quiet=quiet, resume=resume is not None,
+                            **extra)
+    except KeyboardInterrupt:
+        _error(_interrupted(target))
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     status = summary.get("status", "ok")
     if not quiet:
         _print_summary(summary, target, m.name)
     if status == "failed":
         _error(f"run failed: {summary.get('message', 'no message')}")
         raise typer.Exit(EXIT_FAILED)
-    if summary.get("converged") is False:
-        _error(f"the coupling did not converge in {summary.get('iterations')} iterations; "
-               "results so far are written")
+    if status == "not_converged" or summary.get("converged") is False:
+        _error(f"not converged: {summary.get('message') or 'the coupling did not converge'}"
+               "; results so far are written")
         raise typer.Exit(EXIT_NOT_CONVERGED)
+
+
+def _interrupted(target: Path) -> str:
+    """The one line a run stopped by Ctrl-C ends with."""
+    import json
+
+    try:
+        status = json.loads((Path(target) / "summary.json").read_text()).get("status")
+    except (OSError, ValueError, AttributeError):
+        status = None
+    if status != "interrupted":  # stopped before the run had begun writing
+        return "interrupted (Ctrl-C) before the run started"
+    line = f"interrupted (Ctrl-C): results so far in {target} (summary.json status interrupted)"
+    if (Path(target) / "state" / "stages.json").is_file():
+        line += f"; continue with: bemdem run --resume {target}"
+    return line
 
 
 def _print_summary(summary: dict, target: Path, name: str) -> None:

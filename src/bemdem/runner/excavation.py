@@ -126,13 +126,34 @@ def run_excavation(ctx, progress=None, dem_progress=None) -> None:
         with ctx.report.phase("coupling", f"excavating in {len(exc.stages)} stages "
                               f"({exc.removed} discs removed, {len(exc.wall)} wall discs)"):
             res = run_stages(loop, ctx.report.emit, progress, dem_progress, recorder, save)
-    except Exception as e:  # record what was done, then let the pipeline report it
-        err = e
+    except BaseException as e:  # a failure or Ctrl-C: record what was done, then let the
+        err = e                 # pipeline report it
         res = {"stages": getattr(e, "stages", loop.records), "install": loop.install}
     _record(ctx, setup, res, recorder)
     if err is not None:
         raise err
+    if res.get("not_converged") is not None:
+        ctx.summary["message"] = _not_converged(ctx, res)
     _finish(ctx, setup, res, recorder)
+
+
+def _not_converged(ctx, res: dict) -> str:
+    """What ``summary.json`` ``message`` says of a stage that did not converge: that
+    stage's own iterations against the limit per stage, and how to go on."""
+    k, rec = res["not_converged"], res["stages"][-1]
+    if ctx.model.coupling.mode == "condensed":
+        ratio = rec.get("unbalanced_ratio")
+        what = (f"stage {k} did not reach equilibrium in condensed mode (unbalanced ratio "
+                f"{'?' if ratio is None else f'{ratio:.3g}'})")
+    else:
+        what = (f"stage {k} did not converge in {rec['iterations']} iterations (limit "
+                f"{int(ctx.model.coupling.max_iterations)} per stage)")
+    what += "; the run stopped there"
+    if ctx.out.enabled and k > 0:
+        what += (f"; the state after stage {k - 1} is saved: bemdem run --resume "
+                 f"{ctx.out.folder} goes on from stage {k} (give the model and --set "
+                 "coupling.max_iterations=N to allow more iterations)")
+    return what
 
 
 def _record(ctx, setup, res: dict, recorder: StageRecorder) -> None:
@@ -160,7 +181,8 @@ def _finish(ctx, setup, res: dict, recorder: StageRecorder) -> None:
         "bonds": setup.sim.bonds.counts(),
         "max_depth": max(r["depth"] for r in rows),
         "by_stage": [{"stage": s["stage"], **s["new_broken"]} for s in stages]}
-    if opening_circle(setup) is not None and unbreakable(setup) and \
+    complete = res.get("not_converged") is None and len(stages) == len(exc.stages)
+    if complete and opening_circle(setup) is not None and unbreakable(setup) and \
             float(exc.stages[-1]) == 0.0:
         ctx.summary["validation"] = kirsch_validation(setup, ctx.model, ctx.partners)
     ctx.summary["excavation"]["grc"] = recorder.grc
@@ -168,5 +190,5 @@ def _finish(ctx, setup, res: dict, recorder: StageRecorder) -> None:
         from bemdem.output.tunnel_figures import plot_tunnel
 
         with ctx.report.phase("figures", "drawing the excavation's figures"):
-            ctx.out.files.extend(p.name for p in plot_tunnel(ctx.out.folder, setup,
-                                                             ctx.summary, ctx.model.name))
+            for p in plot_tunnel(ctx.out.folder, setup, ctx.summary, ctx.model.name):
+                ctx.out.record(p.name)

@@ -43,6 +43,14 @@ def _disc_arrays(sim, area: float, bond_weight=None) -> dict[str, np.ndarray]:
             **_bond_arrays(sim)}
 
 
+def _in_equilibrium(last: dict) -> bool:
+    """At rest and balanced: the unbalanced-force ratio below 1e-3 and the kinetic energy
+    below 1e-3 of the strain energy (an assembly still moving fast may pass through a
+    small unbalanced ratio)."""
+    return bool(last["unbalanced_ratio"] < 1e-3
+                and last["kinetic_energy"] <= 1e-3 * abs(last["strain_energy"]))
+
+
 class BemKind:
     """``type: bem``: a boundary element region."""
 
@@ -105,7 +113,7 @@ class DemKind:
             "neighbour_rebuilds": sim.rebuilds, "bonds_by_state": sim.bonds.counts(),
             "final": {k: last[k] for k in ("kinetic_energy", "strain_energy",
                                            "external_work", "unbalanced_ratio")},
-            "in_equilibrium": bool(last["unbalanced_ratio"] < 1e-3),
+            "in_equilibrium": _in_equilibrium(last),
             "notes": list(setup.notes),
         }
 
@@ -137,12 +145,14 @@ class DemKind:
 
     def notes(self, setup: DemSetup, summary: dict) -> list[str]:
         """Remarks on a finished run alone: not in equilibrium at the end."""
-        ratio = summary["final"]["unbalanced_ratio"]
-        if ratio < 1e-3:
+        if summary["in_equilibrium"]:
             return []
+        f = summary["final"]
         return [f"{setup.name}: not in equilibrium at the end (unbalanced-force ratio "
-                f"{ratio:.3g}); under the loads the assembly may be failing or collapsing, "
-                "or the protocol is too short; see the history and damage outputs"]
+                f"{f['unbalanced_ratio']:.3g}, kinetic energy {f['kinetic_energy']:.3g} J "
+                f"against strain energy {f['strain_energy']:.3g} J); under the loads the "
+                "assembly may be failing or collapsing, or the protocol is too short; see "
+                "the history and damage outputs"]
 
     def arrays(self, setup: DemSetup, solution=None) -> dict[str, np.ndarray]:
         """Discs (reference and current positions, radius, displacement, velocity,
@@ -194,7 +204,7 @@ class DemFemKind(DemKind):
             "steps": system.steps, "time": system.time, "bonds_by_state": sim.bonds.counts(),
             "final": {k: last[k] for k in ("kinetic_energy", "strain_energy",
                                            "unbalanced_ratio")},
-            "in_equilibrium": bool(last["unbalanced_ratio"] < 1e-3),
+            "in_equilibrium": _in_equilibrium(last),
             "notes": list(system.notes),
         }
 

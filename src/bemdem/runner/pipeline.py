@@ -2,8 +2,9 @@
 
 :func:`run` is ``bemdem.run``, and ``bemdem run`` is a thin wrapper of it
 (:func:`run_model`).  Whatever happens, the summary is completed with the status
-(``ok``, ``failed``, ``interrupted``) and, with an output folder, written as
-``summary.json`` beside everything computed before a failure.
+(``ok``, ``not_converged``, ``failed``, ``interrupted``) and, with an output folder,
+written as ``summary.json`` beside everything computed before a failure.  The folder is
+checked and locked first (:meth:`~bemdem.runner.outputs.Outputs.lock`, :func:`_claim`).
 """
 
 from __future__ import annotations
@@ -275,37 +276,125 @@ def _new_summary(model: Model, report: Reporter, out: Outputs) -> dict:
 
 
 def run(model: Model, out: Path | str | None = None, quiet: bool = True, on_event=None,
-        resume: bool = False) -> Result:
+        resume: bool = False, overwrite: bool = False) -> Result:
     """Run ``model``; return its :class:`~bemdem.runner.result.Result`.
 
     Parameters
     ----------
     model : a :class:`bemdem.Model` (``bemdem.load_model``)
     out : output folder, written exactly as ``bemdem run --out`` writes it; None writes
-        nothing
+        nothing (no folder, no lock)
     quiet : print nothing (default); otherwise the console shows the run's progress
     on_event : called with every :mod:`bemdem.runner.events` event; raising
         :class:`~bemdem.runner.events.StopRun` stops the run (status ``interrupted``)
-    resume : continue the staged excavation saved in ``out`` from its last completed stage
+    resume : continue the staged excavation saved in ``out`` from its last completed stage;
+        a run that finished (every stage, status ``ok``) is left as it is and its stored
+        summary returned
+    overwrite : replace the results of another run in ``out`` (what its ``summary.json``
+        lists in ``files``, the summary and ``state/``; nothing else); without it a folder
+        holding a ``summary.json`` is refused
+
+    The folder is locked while the run writes (``.bemdem.lock``), and ``summary.json`` is
+    written with ``status: running`` at the start and completed at the end: ``ok``,
+    ``not_converged`` (a coupled run or an excavation stage that did not converge: its
+    ``message`` says which), ``failed`` or ``interrupted``.
 
     Raises
     ------
     ModelError
-        For bad input found while building (the summary is written first).  A failed solve
-        does not raise: its result has ``status`` ``failed`` and the ``message``.
+        For bad input found while building (the summary is written first), and for a
+        folder refused (another run's results, another run writing there, nothing to
+        resume), before anything is written.  A failed solve does not raise: its result has
+        ``status`` ``failed`` and the ``message``.
     KeyboardInterrupt
-        After the summary is written with ``status`` ``interrupted``.
+        After the summary is written with ``status`` ``interrupted`` (a staged run keeps
+        its saved state for ``resume``).
     """
     outputs = Outputs(out, model.output.vtk, model.output.figures)
     if resume and not outputs.enabled:
         raise ModelError("resume: give the output folder of the run to continue (out=...)")
     report = Reporter([on_event, None if quiet else ConsolePrinter()])
-    ctx = RunContext(model, outputs, report, _new_summary(model, report, outputs), resume)
+    try:
+        outputs.lock()
+        try:
+            finished = _claim(outputs, model, resume, overwrite)
+            if finished is not None:
+                report.note(finished[1])
+                return finished[0]
+            ctx = RunContext(model, outputs, report, _new_summary(model, report, outputs),
+                             resume)
+            outputs.json("summary.json", ctx.summary)  # status: running
+            return _run_phases(ctx)
+        finally:
+            outputs.unlock()
+    finally:
+        report.close()
+
+
+def _claim(outputs: Outputs, model: Model, resume: bool, overwrite: bool):
+    """Check the output folder against the policy (README, *Outputs*) before anything is
+    written; returns ``(result, message)`` for a resumed run that had finished, else None.
+    """
+    if not outputs.enabled:
+        return None
+    if resume and overwrite:
+        raise ModelError("--resume continues the run in its folder and --overwrite replaces "
+                         "it: give one of them")
+    prev = outputs.previous()
+    if resume:
+        from bemdem.runner.state import saved_stages, stage_count
+
+        saved, n = saved_stages(outputs.folder, model), stage_count(model)
+        if len(saved) >= n:
+            if prev is not None and prev.get("status") == "ok":
+                return (_stored_result(outputs, prev),
+                        f"{outputs.folder}: the run is finished (all {n} stages done, "
+                        "status ok); nothing to resume, its files are left as they are")
+            raise ModelError(
+                f"--resume {outputs.folder}: every stage is saved but the run stopped "
+                f"before its outputs were complete (summary status "
+                f"{(prev or {}).get('status', 'missing')}); run it again with --overwrite")
+        if prev:
+            outputs.adopt(prev.get("files"))
+        return None
+    if prev is None:
+        return None
+    if not overwrite:
+        what = "" if not prev else (f" (model {prev.get('name', '?')!r}, status "
+                                    f"{prev.get('status', '?')})")
+        hint = ""
+        if prev.get("status") in ("interrupted", "running", "not_converged", "failed") and \
+                (outputs.folder / "state" / "stages.json").is_file():
+            hint = f", or continue it with bemdem run --resume {outputs.folder}"
+        raise ModelError(
+            f"--out {outputs.folder}: holds the results of another run{what}; give "
+            f"--overwrite to replace them (only the files its summary.json lists are "
+            f"removed), choose another folder{hint}")
+    outputs.clear(prev)
+    return None
+
+
+def _stored_result(outputs: Outputs, summary: dict) -> Result:
+    """The result of a finished run read back from its folder: its summary and probe
+    tables (no arrays: the subdomains are not rebuilt)."""
+    import pandas as pd
+
+    def table(name):
+        path = outputs.folder / name
+        return pd.read_csv(path) if path.is_file() else None
+
+    stages = [{**rec, "probes": table(f"probes_stage{rec['stage']}.csv")}
+              for rec in (summary.get("excavation") or {}).get("stages", [])]
+    return Result(summary, table("probes.csv"), stages, {}, outputs.folder, None)
+
+
+def _run_phases(ctx: RunContext) -> Result:
+    """The phases, with the summary completed (and written) whatever happens."""
     t0 = time.perf_counter()
     try:
         for phase in PHASES:
             phase(ctx)
-        ctx.summary["status"] = "ok"
+        _completed(ctx)
     except ev.StopRun as exc:
         _stopped(ctx, str(exc) or "stopped by the caller")
     except KeyboardInterrupt:
@@ -325,6 +414,25 @@ def run(model: Model, out: Path | str | None = None, quiet: bool = True, on_even
     return _result(ctx)
 
 
+def _completed(ctx: RunContext) -> None:
+    """Status ``ok``, or ``not_converged`` with a message saying what did not converge."""
+    s = ctx.summary
+    if s.get("converged") is not False:
+        s["status"] = "ok"
+        return
+    s["status"] = "not_converged"
+    if s.get("message"):
+        return
+    cs = ctx.model.coupling
+    if cs.mode == "condensed":
+        ratio = (s.get("coupling") or {}).get("unbalanced_ratio")
+        s["message"] = ("the condensed run ended out of equilibrium (unbalanced ratio "
+                        f"{'?' if ratio is None else f'{ratio:.3g}'})")
+    else:
+        s["message"] = (f"the coupling did not converge in {s.get('iterations')} "
+                        f"iterations (limit {int(cs.max_iterations)})")
+
+
 def _stopped(ctx: RunContext, message: str) -> None:
     ctx.summary["status"] = "interrupted"
     ctx.summary["message"] = message
@@ -340,6 +448,7 @@ def _finish(ctx: RunContext, t0: float) -> None:
     ctx.out.json("summary.json", ctx.summary)
 
 
-def run_model(model: Model, out_dir: Path, quiet: bool = False, resume: bool = False) -> dict:
+def run_model(model: Model, out_dir: Path, quiet: bool = False, resume: bool = False,
+              overwrite: bool = False) -> dict:
     """``bemdem run``: :func:`run` into ``out_dir``; returns the summary."""
-    return run(model, out=out_dir, quiet=quiet, resume=resume).summary
+    return run(model, out=out_dir, quiet=quiet, resume=resume, overwrite=overwrite).summary

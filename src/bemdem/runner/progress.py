@@ -38,6 +38,14 @@ class Reporter:
         for sub in self.subscribers:
             sub(event)
 
+    def close(self) -> None:
+        """The run is over (finished, failed or interrupted): subscribers with a
+        ``close()`` (the console's live status line) tidy up."""
+        for sub in self.subscribers:
+            close = getattr(sub, "close", None)
+            if callable(close):
+                close()
+
     def note(self, text: str) -> None:
         """Emit a :class:`~bemdem.runner.events.Note`."""
         self.emit(ev.Note(text))
@@ -112,6 +120,12 @@ class ConsolePrinter:
         self._stage = ""
         self._t_stage0: float | None = None
         self._last_plain = 0.0
+
+    def close(self) -> None:
+        """Stop the live status line left by a phase that did not finish."""
+        if self._status is not None:
+            self._status.stop()
+            self._status = None
 
     def _line(self, text: str) -> None:
         if self.live:

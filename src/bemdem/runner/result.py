@@ -43,8 +43,8 @@ class Result:
 
     Attributes
     ----------
-    summary : the ``summary.json`` dict (``status`` is ``ok``, ``failed`` or
-        ``interrupted``)
+    summary : the ``summary.json`` dict (``status`` is ``ok``, ``not_converged``,
+        ``failed`` or ``interrupted``)
     probes : a DataFrame with ``probes.csv``'s columns (``probe, x, y, ux, uy, sxx, syy,
         sxy``; induced displacement in m, total stress in Pa), None without probes
     stages : per excavation stage, its record (support, convergence, iterations, wall
@@ -62,13 +62,13 @@ class Result:
 
     @property
     def status(self) -> str:
-        """``ok``, ``failed`` or ``interrupted``."""
+        """``ok``, ``not_converged`` (a coupled run or an excavation stage that did not
+        converge; ``summary["message"]`` says which), ``failed`` or ``interrupted``."""
         return self.summary.get("status", "ok")
 
     @property
     def ok(self) -> bool:
-        """True when the run finished without failing (a coupled run may still not have
-        converged: see ``summary["converged"]``)."""
+        """True when the run finished, converged where it is coupled (``status`` ``ok``)."""
         return self.status == "ok"
 
     def evaluate(self, points) -> tuple[np.ndarray, np.ndarray]:
@@ -78,7 +78,8 @@ class Result:
         field); points outside every subdomain are NaN."""
         if self._evaluate is None:
             raise RuntimeError("this result holds no solved model (the run failed before "
-                               "its subdomains were solved)")
+                               "its subdomains were solved, or it is a finished run read "
+                               "back by resume)")
         pts = np.atleast_2d(np.asarray(points, float))
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise ValueError(f"points: expected an array [n, 2], got shape {pts.shape}")

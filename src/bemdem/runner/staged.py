@@ -133,7 +133,9 @@ def run_stages(loop: StageLoop, emit: Callable[[ev.Event], None] | None = None,
     is called after each completed stage (the state for ``--resume``); ``emit`` receives
     :class:`~bemdem.runner.events.StageStarted`.  Returns ``{"install", "stages", "mode"}``
     (and ``"sequence"``); a stage that fails raises with the records so far attached as
-    ``err.stages``.
+    ``err.stages``.  A stage that does not converge ends the loop: its record is the last
+    of ``stages`` (``converged`` false), ``"not_converged"`` is its number, and it is not
+    saved, so that ``--resume`` starts again from the last converged stage.
     """
     exc = loop.setup.excavation
     qs = loop.setup.spec.quasi_static
@@ -166,6 +168,9 @@ def run_stages(loop: StageLoop, emit: Callable[[ev.Event], None] | None = None,
         if on_stage is not None:
             on_stage(k, rec)
         loop.records.append(rec)
+        if not rec["converged"]:  # the next stages would start from a wrong state
+            out["not_converged"] = k
+            break  # the state saved is the last converged stage's, for --resume
         prev = s_k
         if save is not None:
             save(loop)

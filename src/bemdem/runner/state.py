@@ -17,7 +17,8 @@ import numpy as np
 
 from bemdem.errors import ModelError
 
-__all__ = ["STATE_DIR", "save_state", "load_state", "saved_model"]
+__all__ = ["STATE_DIR", "save_state", "load_state", "saved_model", "saved_stages",
+           "stage_count"]
 
 STATE_DIR = "state"
 
@@ -33,12 +34,14 @@ def save_state(folder: Path, model, loop) -> None:
             arrays[f"{name}.{key}"] = v
     for key, v in (loop.initial or {}).items():
         arrays[f"initial.{key}"] = v
-    tmp = folder / "state.tmp.npz"
-    np.savez(tmp, **arrays)
-    tmp.replace(folder / "state.npz")
+    arrays["_stages"] = np.array(len(loop.records))  # ties the arrays to the records
     meta = {"model": model.model_dump(mode="json"), "install": loop.install,
             "stages": loop.records}
-    (folder / "stages.json").write_text(json.dumps(meta, indent=1, default=float))
+    tmp, tmp_meta = folder / "state.tmp.npz", folder / "stages.tmp.json"
+    np.savez(tmp, **arrays)
+    tmp_meta.write_text(json.dumps(meta, indent=1, default=float))
+    tmp.replace(folder / "state.npz")
+    tmp_meta.replace(folder / "stages.json")
 
 
 def _physics(dump: dict) -> dict:
@@ -64,21 +67,53 @@ def saved_model(folder: Path):
     return Model.model_validate(json.loads(meta.read_text())["model"])
 
 
+def stage_count(model) -> int | None:
+    """How many stages the model's excavation has (None without an excavation)."""
+    for sub in model.subdomains.values():
+        exc = getattr(sub, "excavation", None)
+        if exc is not None:
+            return len(exc.stages)
+    return None
+
+
+def _meta(folder: Path, model) -> dict:
+    """The saved ``stages.json`` of ``folder``, checked against ``model``."""
+    state = Path(folder) / STATE_DIR
+    meta_path, arr_path = state / "stages.json", state / "state.npz"
+    if not (meta_path.is_file() and arr_path.is_file()):
+        raise ModelError(f"--resume: no saved stage in {folder} (expected "
+                         f"{STATE_DIR}/state.npz and {STATE_DIR}/stages.json); was it the "
+                         "output folder of a staged excavation?")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except ValueError as exc:
+        raise ModelError(f"--resume: {meta_path} is unreadable ({exc})") from None
+    if _physics(meta["model"]) != _physics(model.model_dump(mode="json")):
+        raise ModelError(f"--resume: the model differs from the one that ran in "
+                         f"{folder}; resume with the same model file and --set options "
+                         "(only output, coupling.max_iterations and quasi_static.max_steps "
+                         "may change)")
+    return meta
+
+
+def saved_stages(folder: Path, model) -> list[dict]:
+    """The records of the stages saved in ``folder`` (checked before a resumed run writes
+    anything: a missing state or a different model raises ModelError)."""
+    if stage_count(model) is None:
+        raise ModelError("--resume continues a staged excavation; this model has none")
+    return list(_meta(Path(folder), model)["stages"])
+
+
 def load_state(folder: Path, model, loop) -> None:
     """Put the state saved in ``folder`` back into ``loop``'s partners (built afresh from
     the same model), and its records, installation and interface start into ``loop``."""
-    folder = Path(folder) / STATE_DIR
-    meta_path, arr_path = folder / "stages.json", folder / "state.npz"
-    if not (meta_path.is_file() and arr_path.is_file()):
-        raise ModelError(f"--resume: no saved stage in {folder.parent} (expected "
-                         f"{STATE_DIR}/state.npz and {STATE_DIR}/stages.json)")
-    meta = json.loads(meta_path.read_text())
-    if _physics(meta["model"]) != _physics(model.model_dump(mode="json")):
-        raise ModelError(f"--resume: the model differs from the one that ran in "
-                         f"{folder.parent}; resume with the same model file and --set options "
-                         "(only output, coupling.max_iterations and quasi_static.max_steps "
-                         "may change)")
-    z = np.load(arr_path)
+    meta = _meta(Path(folder), model)
+    z = np.load(Path(folder) / STATE_DIR / "state.npz")
+    if "_stages" in z.files and int(z["_stages"]) != len(meta["stages"]):
+        raise ModelError(f"--resume: the state saved in {folder} is inconsistent (arrays "
+                         f"after {int(z['_stages'])} stages, records of "
+                         f"{len(meta['stages'])}): the run was stopped while saving; run it "
+                         "again with --overwrite")
     for name, p in loop.partners.items():
         prefix = f"{name}."
         p.restore_state({k[len(prefix):]: z[k] for k in z.files if k.startswith(prefix)})
