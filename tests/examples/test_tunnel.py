@@ -73,6 +73,7 @@ def test_full_example_meets_kirsch(full):
         assert (out / f).is_file(), f
 
 
+@pytest.mark.slow  # a study: the K0 = 1 case at full size (the coarse one guards it)
 def test_full_example_hydrostatic_meets_kirsch(tmp_path):
     r, s, _ = _run(tmp_path, ["output.vtk=false", "output.figures=false",
                               "insitu_stress.sxx=-1.0e7"])
@@ -115,6 +116,7 @@ def test_hydrostatic_coarse_far_field_and_wall(tmp_path):
     assert v["r=1.5a"]["sigma_tt_max_rel_error"] < 0.02
 
 
+@pytest.mark.slow  # a study of the interface radius
 def test_result_does_not_depend_on_the_interface_radius(tmp_path):
     """Interface at 2.5 a and at 5 a (FEM ring from 1.8 a out to it): the wall moves the
     same within 2 %."""
