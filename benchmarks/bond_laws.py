@@ -26,6 +26,9 @@ CASES = [
     ("mohr_coulomb", 45.0, 1.3, 3.0),
     ("mohr_coulomb", 60.0, 1.3, 3.0),
     ("mohr_coulomb", 45.0, 1.5, 3.0),
+    ("contact", 0.0, 1.8, 3.0),
+    ("mohr_coulomb", 45.0, 1.8, 3.0),
+    ("mohr_coulomb", 45.0, 2.0, 3.0),
 ]
 
 
@@ -61,7 +64,9 @@ def main() -> None:
         t0 = time.perf_counter()
         out = {}
         for test in ("ucs", "brazilian", "tension"):
-            res = run_lab(test, m, "rock", width=args.width)
+            # compression needs room past the default strain limit at large ranges
+            res = run_lab(test, m, "rock", width=args.width,
+                          strain_limit=0.03 if test == "ucs" else None)
             out[test] = res.summary.get("peak_stress") or float("nan")
             if test == "ucs":
                 coord = res.summary["specimen"].get("coordination", float("nan"))
