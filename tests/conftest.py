@@ -1,7 +1,16 @@
 """Shared fixtures and helpers for the test suite."""
 
+import os
+
 import numpy as np
 import pytest
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # one pytest process per core (pytest -n): each runs numba's kernels on one thread, so
+    # that the processes do not fight over the cores (OpenMP threads spin when oversubscribed)
+    import numba
+
+    numba.set_num_threads(1)
 
 from bemdem.bem.mesh import CurveSpec, build_mesh
 from bemdem.bem.region import BemRegion, EdgeCondition
