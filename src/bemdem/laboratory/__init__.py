@@ -13,9 +13,15 @@ agreement (the loading-rate check).  Tests: ``ucs``, ``brazilian``, ``tension``,
     res = run_lab("ucs", "my_model.yaml", "rock", width=30)
     res.summary["peak_stress"], res.E, res.nu
     res.curve            # pandas DataFrame (lab.csv)
+
+``calibrate_strengths(model, subdomain)`` finds the bonds' tensile and shear strengths
+whose UCS and Brazilian strength match the material's ``strength`` targets
+(:mod:`bemdem.laboratory.calibrate`).
 """
 
+from bemdem.laboratory.calibrate import StrengthCalibration, calibrate_strengths
 from bemdem.laboratory.procedure import COLUMNS, LabResult, run_lab
 from bemdem.laboratory.specimen import TESTS, Specimen, build_specimen
 
-__all__ = ["COLUMNS", "LabResult", "Specimen", "TESTS", "build_specimen", "run_lab"]
+__all__ = ["COLUMNS", "LabResult", "Specimen", "StrengthCalibration", "TESTS",
+           "build_specimen", "calibrate_strengths", "run_lab"]

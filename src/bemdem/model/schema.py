@@ -32,6 +32,7 @@ __all__ = [
     "Number",
     "Point",
     "Material",
+    "StrengthSpec",
     "InsituStress",
     "PolygonCurve",
     "CircleSpec",
@@ -110,11 +111,37 @@ class _Strict(BaseModel):
 # --------------------------------------------------------------------------- materials
 
 
+class StrengthSpec(_Strict):
+    """A rock's measured strengths: the targets of the bonds' strength calibration
+    (:func:`bemdem.laboratory.calibrate_strengths`), which finds the bonds'
+    ``tensile_strength`` and ``shear_strength`` whose virtual laboratory UCS and
+    Brazilian strength match them.  ``tensile`` is the Brazilian (indirect) tensile
+    strength, the test the calibration runs, not the direct tension."""
+
+    ucs: Number = Field(gt=0, description="Unconfined compressive strength, Pa (> 0).")
+    tensile: Number = Field(
+        gt=0, description="Brazilian tensile strength, Pa (> 0, below ucs).")
+    friction_angle: Number | None = Field(
+        default=None, gt=0, lt=90,
+        description="Macroscopic friction angle, degrees (0 to 90), optional; recorded, "
+        "not yet calibrated.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> StrengthSpec:
+        if not self.tensile < self.ucs:
+            _raise_problems("StrengthSpec", [_problem(
+                ("tensile",), f"must be below ucs ({self.ucs:g} Pa): rock is weaker in "
+                "tension", self.tensile)])
+        return self
+
+
 class Material(_Strict):
     """Linear elastic isotropic material.
 
     The admissible range of ``nu`` depends on ``Model.plane`` and is checked by
     :class:`Model`: ``-1 < nu < 0.5`` in plane strain, ``-1 < nu <= 0.5`` in plane stress.
+    ``strength`` (optional) holds the rock's UCS and Brazilian tensile strength, Pa, the
+    targets of :func:`bemdem.laboratory.calibrate_strengths`.
     """
 
     E: Number = Field(gt=0, description="Young's modulus in Pa (> 0).")
@@ -122,6 +149,9 @@ class Material(_Strict):
     density: Number | None = Field(
         default=None, gt=0, description="Mass density in kg/m^3 (> 0), optional."
     )
+    strength: StrengthSpec | None = Field(
+        default=None, description="Strength targets {ucs, tensile (Brazilian), "
+        "friction_angle}: Pa, Pa, degrees; optional.")
 
 
 class InsituStress(_Strict):

@@ -203,7 +203,7 @@ BAD_MODELS = {
     ),
     "unknown-nested-key": (
         plate_yaml(material="{E: 1.0e9, nu: 0.25, Young: 1.0e9}"),
-        ["materials.rock.Young: unknown key", "allowed: E, nu, density"],
+        ["materials.rock.Young: unknown key", "allowed: E, nu, density, strength"],
     ),
     "string-for-E": (
         plate_yaml(material="{E: stiff, nu: 0.25}"),

@@ -256,7 +256,7 @@ def test_displacement_with_traction_on_same_edge_allowed():
         ),
         (
             lambda d: d["materials"]["rock"].update(colour="red"),
-            "materials.rock.colour: unknown key (allowed: E, nu, density)",
+            "materials.rock.colour: unknown key (allowed: E, nu, density, strength)",
         ),
         (lambda d: d.update(colour=1), "colour: unknown key"),
         (lambda d: d.update(insitu_stress={"szz": 1}), "insitu_stress.szz: unknown key"),

@@ -1,0 +1,417 @@
+"""Calibration of the bonds' strengths to a rock's UCS and Brazilian tensile strength.
+
+``calibrate_strengths(model, subdomain)`` finds the bonds' tensile strength ``sigma_t``
+and cohesion ``c`` (``bonds.tensile_strength``, ``bonds.shear_strength``) whose virtual
+laboratory UCS and Brazilian strength (BTS), averaged over packing seeds, match the
+targets (the material's ``strength`` block, or the ``ucs`` and ``tensile`` arguments).
+
+The method, and why
+-------------------
+Both bond laws are elastic and perfectly brittle, and every force in the specimen
+(bond springs, frictional contacts, the local damping) is positively homogeneous of
+degree one in the displacements.  The laboratory's platen speed and strain limit are
+proportional to the smallest bond strength.  Multiplying both strengths by a factor
+``k`` at fixed stiffness therefore multiplies every displacement and force of the run,
+step by step, by ``k``: UCS and BTS both scale by ``k`` (exact up to the change of the
+geometry with the small strains; measured within 1-3%).  The ratio UCS / BTS is then a
+function of ``q = c / sigma_t`` alone, and the calibration is
+
+1. a 1-D root-finding of ``log R(q) = log(UCS_t / BTS_t)`` over ``log q`` in a bounded
+   interval (``ratio_bounds``, default 0.5 to 20) with :func:`scipy.optimize.brentq`
+   (robust to the seeds' noise once bracketed, and superlinear on the smooth ``R``),
+   bracketed from the start ratio by one step of an assumed slope
+   ``d log R / d log q = 0.5`` and then the interval's bound on that side;
+2. one scaling: ``k = sqrt(UCS_t BTS_t / (UCS BTS))``, the least-squares factor in log
+   scale, which matches both targets once the ratio is matched.
+
+Each evaluation is already run at the scale the previous one asked for, so the last
+evaluation of the search usually is the answer (no separate verification run); the
+search stops as soon as both strengths are within ``tolerance``.  A least-squares fit
+of both parameters (:func:`scipy.optimize.least_squares`) would spend a Jacobian of two
+evaluations per iteration on a direction the scaling gives for free.
+
+If the target ratio is outside what the law and range reach over ``ratio_bounds`` (the
+contact law saturates: the UCS is capped by tensile breaks whatever ``c``), the
+calibration refuses with a :class:`~bemdem.errors.ModelError` giving the reachable
+interval (the ratio at both bounds and the points evaluated between).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time as _time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bemdem.errors import ModelError
+from bemdem.laboratory.procedure import run_lab
+from bemdem.model.load import load_model
+
+__all__ = ["StrengthCalibration", "calibrate_strengths"]
+
+#: the assumed slope d log(UCS/BTS) / d log(c/sigma_t) of the first bracketing step
+FIRST_SLOPE = 0.5
+
+
+@dataclass
+class StrengthCalibration:
+    """The outcome of :func:`calibrate_strengths`.
+
+    Attributes
+    ----------
+    subdomain, material, law, range : what was calibrated (the subdomain's bond law and
+        interaction range)
+    target : ``{"ucs": Pa, "tensile": Pa, "ratio": UCS/BTS, "friction_angle": deg or
+        None}`` (the friction angle is recorded, not calibrated)
+    achieved : ``{"ucs": {...}, "tensile": {...}, "ratio": UCS/BTS, "E": Pa, "nu"}``; each
+        strength ``{"mean", "std", "values" (one per seed), "error" (relative to the
+        target)}``, of the best evaluation
+    tensile_strength, shear_strength : the bonds' strengths found, Pa
+    ratio : their ratio ``c / sigma_t``
+    converged : both strengths within ``tolerance`` of their targets
+    evaluations : parameter sets evaluated (each ``2 len(seeds)`` laboratory runs)
+    lab_runs, seconds : laboratory runs (retries included) and wall-clock seconds
+    reachable : ``(lowest, highest)`` UCS/BTS measured over the ratios evaluated
+    history : one dict per evaluation: ``sigma_t``, ``c``, ``ratio_c_t``, ``ucs``,
+        ``tensile``, ``ucs_over_bts``, ``statuses``
+    bonds : the ``bonds`` keys to paste into the subdomain
+    notes : anything the user should know (lab statuses other than ok, retries)
+    files : ``calibration.json`` when ``out`` was given
+    """
+
+    subdomain: str
+    material: str
+    law: str
+    range: float
+    target: dict
+    achieved: dict
+    tensile_strength: float
+    shear_strength: float
+    ratio: float
+    converged: bool
+    evaluations: int
+    lab_runs: int
+    seconds: float
+    reachable: tuple[float, float]
+    tolerance: float
+    seeds: tuple[int, ...]
+    width: float
+    history: list[dict] = field(default_factory=list)
+    bonds: dict = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        """The ``calibration.json`` dict."""
+        d = asdict(self)
+        d.pop("files")
+        d["reachable"] = list(self.reachable)
+        d["seeds"] = list(self.seeds)
+        return d
+
+
+class _Done(Exception):
+    """Both targets met: stop the root-finding."""
+
+
+class _Budget(Exception):
+    """``max_evaluations`` spent."""
+
+
+def _bonds_key(model, subdomain: str) -> tuple[str, object]:
+    sub = model.subdomains.get(subdomain)
+    if sub is None:
+        raise ModelError(f"--subdomain: no subdomain {subdomain!r}; the model has "
+                         f"{', '.join(repr(s) for s in model.subdomains) or '(none)'}")
+    if sub.type == "dem":
+        return f"subdomains.{subdomain}.bonds", sub.bonds
+    if sub.type == "dem_fem":
+        return f"subdomains.{subdomain}.dem.bonds", sub.dem.bonds
+    raise ModelError(f"subdomains.{subdomain}.type: the strength calibration needs a dem "
+                     f"or dem_fem subdomain (got {sub.type})")
+
+
+def _stats(values: list[float], target: float) -> dict:
+    a = np.asarray(values, float)
+    mean = float(a.mean())
+    return {"mean": mean, "std": float(a.std(ddof=1)) if a.size > 1 else 0.0,
+            "values": [float(v) for v in a], "error": mean / target - 1.0}
+
+
+def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
+                        tensile: float | None = None, seeds=(1,), width: float = 20.0,
+                        tolerance: float = 0.05, max_evaluations: int = 12,
+                        out: str | Path | None = None,
+                        ratio_bounds: tuple[float, float] = (0.5, 20.0),
+                        threads: int | None = None) -> StrengthCalibration:
+    """Find the bonds' tensile and shear strengths that give a rock's UCS and BTS.
+
+    Parameters
+    ----------
+    model : path, example name, mapping or Model
+        As :func:`bemdem.load_model` takes it.
+    subdomain : str
+        A ``dem`` or ``dem_fem`` subdomain: its material, packing, bond law, range,
+        stiffnesses, friction angle and scatter are kept; only ``tensile_strength`` and
+        ``shear_strength`` change.  Their values in the model (if both set) are the
+        starting point (ratio and scale).
+    ucs, tensile : float, optional
+        Targets, Pa: the UCS and the Brazilian tensile strength.  Default: the
+        material's ``strength`` block (``materials.NAME.strength: {ucs, tensile}``).
+    seeds : sequence of int
+        Random packing seeds; the strengths matched are the means over them.
+    width : float
+        Specimens' width (the Brazilian disc's diameter), in mean particle diameters.
+    tolerance : float
+        Largest relative difference of the mean UCS and BTS from their targets.
+    max_evaluations : int
+        Most parameter sets evaluated (each is a UCS and a Brazilian test per seed).
+    out : path, optional
+        Folder for ``calibration.json``; None writes nothing.
+    ratio_bounds : (float, float)
+        The interval of ``c / sigma_t`` searched.
+    threads : int, optional
+        Numba threads of each laboratory run (see :func:`run_lab`).
+
+    Returns
+    -------
+    StrengthCalibration
+        ``converged`` is False when the budget ran out before the tolerance was met (the
+        best evaluation is returned).
+
+    Raises
+    ------
+    ModelError
+        No targets (the message names ``materials.NAME.strength``), a subdomain that is
+        not dem or dem_fem, bad options, or a target ratio UCS/BTS outside the reachable
+        interval (the message gives it and what to change: ``bonds.law: mohr_coulomb``
+        and a larger ``bonds.range``).
+    """
+    t_start = _time.perf_counter()
+    m = load_model(model)
+    prefix, spec = _bonds_key(m, subdomain)
+    sub = m.subdomains[subdomain]
+    mat_name = sub.material
+    block = m.materials[mat_name].strength
+    if ucs is None or tensile is None:
+        if block is None:
+            raise ModelError(
+                f"materials.{mat_name}.strength: missing; the strength calibration needs "
+                f"the targets there ({{ucs: Pa, tensile: Pa}}, tensile the Brazilian "
+                f"strength) or the ucs= and tensile= arguments")
+        ucs = block.ucs if ucs is None else ucs
+        tensile = block.tensile if tensile is None else tensile
+    ucs_t, bts_t = float(ucs), float(tensile)
+    for name, val in (("ucs", ucs_t), ("tensile", bts_t)):
+        if not (math.isfinite(val) and val > 0):
+            raise ModelError(f"{name}: a strength > 0 Pa (got {val:g})")
+    if not bts_t < ucs_t:
+        raise ModelError(f"tensile: must be below ucs ({ucs_t:g} Pa) (got {bts_t:g})")
+    seeds = tuple(int(s) for s in seeds)
+    lo_q, hi_q = (float(b) for b in ratio_bounds)
+    for name, val, ok in (("seeds", seeds, len(seeds) >= 1),
+                          ("tolerance", tolerance, 0 < tolerance < 1),
+                          ("max_evaluations", max_evaluations, int(max_evaluations) >= 2),
+                          ("width", width, math.isfinite(width) and width > 0),
+                          ("ratio_bounds", ratio_bounds, 0 < lo_q < hi_q)):
+        if not ok:
+            raise ModelError(f"{name}: out of range (got {val})")
+    r_t = ucs_t / bts_t
+    law, rng = spec.law, float(spec.range)
+
+    # starting point: the model's strengths, else BTS-sized bonds at c = 3 sigma_t
+    if spec.tensile_strength is not None and spec.shear_strength is not None:
+        s_cur = float(spec.tensile_strength)
+        q0 = float(np.clip(spec.shear_strength / spec.tensile_strength, lo_q, hi_q))
+    else:
+        s_cur, q0 = bts_t, float(np.clip(3.0, lo_q, hi_q))
+
+    history: list[dict] = []
+    notes: list[str] = []
+    runs = [0]
+    cache: dict[float, dict] = {}
+    state = {"scale": s_cur}
+
+    def lab(test, mm, seed):
+        res = run_lab(test, mm, subdomain, width=width, seed=seed, threads=threads)
+        runs[0] += 1
+        if res.status == "unbalanced":
+            # too fast for this specimen: once more at half the speed
+            notes.append(f"{test} seed {seed} sigma_t {mm_sigma(mm):.4g}: unbalanced, "
+                         f"rerun at half the platen speed")
+            res = run_lab(test, mm, subdomain, width=width, seed=seed, threads=threads,
+                          transits=80.0)
+            runs[0] += 1
+        return res
+
+    def mm_sigma(mm):
+        return _bonds_key(mm, subdomain)[1].tensile_strength
+
+    def evaluate(q: float) -> dict:
+        if len(history) >= max_evaluations:
+            raise _Budget
+        s = state["scale"]
+        c = q * s
+        mm = load_model(m, {f"{prefix}.tensile_strength": s,
+                            f"{prefix}.shear_strength": c})
+        u, b, statuses, E, nu = [], [], [], [], []
+        for seed in seeds:
+            ru, rb = lab("ucs", mm, seed), lab("brazilian", mm, seed)
+            u.append(ru.peak_stress)
+            b.append(rb.peak_stress)
+            statuses += [ru.status, rb.status]
+            if ru.E is not None:
+                E.append(ru.E)
+                nu.append(ru.nu)
+        rec = {"sigma_t": s, "c": c, "ratio_c_t": q,
+               "ucs": _stats(u, ucs_t), "tensile": _stats(b, bts_t),
+               "ucs_over_bts": float(np.mean(u) / np.mean(b)),
+               "E": float(np.mean(E)) if E else None,
+               "nu": float(np.mean(nu)) if nu else None,
+               "statuses": statuses}
+        bad = sorted({st for st in statuses if st != "ok"})
+        if bad:
+            notes.append(f"evaluation {len(history) + 1} (c/sigma_t {q:.4g}): lab status "
+                         f"{', '.join(bad)}")
+        history.append(rec)
+        # the next evaluation at the scale this one asks for (the ratio does not depend
+        # on it)
+        state["scale"] = s * math.sqrt(ucs_t * bts_t / (np.mean(u) * np.mean(b)))
+        return rec
+
+    def met(rec) -> bool:
+        return max(abs(rec["ucs"]["error"]), abs(rec["tensile"]["error"])) <= tolerance
+
+    def f(x: float) -> float:
+        q = float(math.exp(x))
+        key = round(x, 12)
+        if key not in cache:
+            cache[key] = evaluate(q)
+        rec = cache[key]
+        if met(rec):
+            raise _Done
+        g = math.log(rec["ucs_over_bts"] / r_t)
+        # matched ratio: one scaling finishes (each strength then within |g| / 2)
+        if abs(g) <= 2 * math.log1p(tolerance) * 0.8:
+            raise _Done
+        return g
+
+    from scipy.optimize import brentq, minimize_scalar
+
+    xs = (math.log(lo_q), math.log(hi_q))
+    x0 = math.log(q0)
+
+    def gap(x: float) -> float:
+        return math.log(cache[round(x, 12)]["ucs_over_bts"] / r_t)
+
+    def bracket() -> tuple[float, float] | None:
+        # two neighbouring ratios evaluated on either side of the target
+        pts = sorted(cache)
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
+            if gap(a) * gap(b) < 0:
+                return a, b
+        return None
+
+    searched = False   # the whole interval looked at (both bounds, and an interior extreme)
+    try:
+        g0 = f(x0)
+        x1 = float(np.clip(x0 - g0 / FIRST_SLOPE, *xs))
+        if x1 == x0:
+            x1 = xs[1] if g0 < 0 else xs[0]
+        if x1 != x0:
+            f(x1)
+        if bracket() is None:
+            # toward the bound in the direction of the target, then the other bound
+            for xb in ((xs[1], xs[0]) if x1 > x0 else (xs[0], xs[1])):
+                f(xb)
+                if bracket() is not None:
+                    break
+        if bracket() is None:
+            # the ratio may peak (or dip) inside the interval: look for its extreme
+            sign = 1.0 if g0 < 0 else -1.0
+            left = max_evaluations - len(history)
+            if left > 0:
+                minimize_scalar(lambda x: -sign * f(x), bounds=xs, method="bounded",
+                                options={"xatol": 0.1, "maxiter": left})
+            searched = True
+        ab = bracket()
+        if ab is not None:
+            brentq(f, *ab, xtol=0.01, maxiter=max_evaluations)
+    except _Done:
+        pass
+    except (_Budget, RuntimeError):
+        searched = searched or (round(xs[0], 12) in cache and round(xs[1], 12) in cache)
+    refused = (bracket() is None and searched and not any(met(r) for r in history)
+               and not any(abs(math.log(r["ucs_over_bts"] / r_t)) <= math.log1p(tolerance)
+                           for r in history))
+
+    # the ratio matched but not yet both strengths: scale (exact up to a few %)
+    try:
+        while not refused and history:
+            best = min(history, key=lambda r: abs(math.log(r["ucs_over_bts"] / r_t)))
+            last = history[-1]
+            if met(last) or met(best):
+                break
+            best_q = best["ratio_c_t"]
+            state["scale"] = best["sigma_t"] * math.sqrt(
+                ucs_t * bts_t / (best["ucs"]["mean"] * best["tensile"]["mean"]))
+            if last["ratio_c_t"] == best_q and abs(last["sigma_t"] / state["scale"] - 1) < 1e-3:
+                break  # this very point was already run
+            evaluate(best_q)
+    except _Budget:
+        pass
+
+    ratios = [r["ucs_over_bts"] for r in history]
+    reachable = (float(min(ratios)), float(max(ratios)))
+    if refused:
+        pts = ", ".join(f"{r['ucs_over_bts']:.3g} at c/sigma_t = {r['ratio_c_t']:.3g}"
+                        for r in sorted(history, key=lambda r: r["ratio_c_t"]))
+        where = (f"bonds.law: {law}, bonds.range: {rng:g}"
+                 + (f", bonds.friction_angle: {spec.friction_angle:g}"
+                    if law == "mohr_coulomb" else ""))
+        if r_t > reachable[1]:
+            hint = ("a higher ratio needs bonds.law: mohr_coulomb with a bonds."
+                    "friction_angle and a larger bonds.range (docs/bond_laws.md: the "
+                    "contact law at range 1.0 reaches UCS/BTS about 9; range 1.8 about "
+                    "11 to 14)")
+        else:
+            hint = "a lower ratio needs a smaller bonds.range or the contact law"
+        raise ModelError(
+            f"materials.{mat_name}.strength: the target UCS/BTS = {r_t:.3g} "
+            f"({ucs_t:.4g} / {bts_t:.4g} Pa) is beyond what subdomain {subdomain!r} "
+            f"reaches with {where}: UCS/BTS from {reachable[0]:.3g} to "
+            f"{reachable[1]:.3g} over c/sigma_t in [{lo_q:g}, {hi_q:g}] ({pts}; width "
+            f"{width:g} diameters, seeds {list(seeds)}); {hint}")
+
+    best = min(history, key=lambda r: max(abs(r["ucs"]["error"]),
+                                          abs(r["tensile"]["error"])))
+    s_best, c_best = best["sigma_t"], best["c"]
+    bonds = {"law": law, "range": rng, "tensile_strength": float(f"{s_best:.4g}"),
+             "shear_strength": float(f"{c_best:.4g}")}
+    if law == "mohr_coulomb":
+        bonds["friction_angle"] = float(spec.friction_angle)
+    if not met(best):
+        notes.append(f"not converged within {max_evaluations} evaluations: the best is "
+                     f"{100 * best['ucs']['error']:+.1f}% (UCS), "
+                     f"{100 * best['tensile']['error']:+.1f}% (BTS)")
+    result = StrengthCalibration(
+        subdomain=subdomain, material=mat_name, law=law, range=rng,
+        target={"ucs": ucs_t, "tensile": bts_t, "ratio": r_t,
+                "friction_angle": None if block is None else block.friction_angle},
+        achieved={"ucs": best["ucs"], "tensile": best["tensile"],
+                  "ratio": best["ucs_over_bts"], "E": best["E"], "nu": best["nu"]},
+        tensile_strength=s_best, shear_strength=c_best, ratio=best["ratio_c_t"],
+        converged=met(best), evaluations=len(history), lab_runs=runs[0],
+        seconds=_time.perf_counter() - t_start, reachable=reachable,
+        tolerance=float(tolerance), seeds=seeds, width=float(width), history=history,
+        bonds=bonds, notes=notes)
+    if out is not None:
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / "calibration.json"
+        path.write_text(json.dumps(result.to_dict(), indent=2) + "\n")
+        result.files = [path]
+    return result
