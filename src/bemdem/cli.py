@@ -119,6 +119,16 @@ SetOpt = Annotated[
 ]
 
 
+ForceOpt = Annotated[
+    bool,
+    typer.Option(
+        "--force",
+        help="Go on when the model is estimated to need more memory than the machine has "
+        "available (otherwise refused before anything is built).",
+    ),
+]
+
+
 def _scalar(value: Any) -> bool:
     return value is None or isinstance(value, str | int | float | bool)
 
@@ -156,6 +166,7 @@ def run(
             "summary.json lists, the summary and state/ are removed).",
         ),
     ] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Run a model and write its outputs."""
     from bemdem.model.load import load_model
@@ -175,7 +186,9 @@ def run(
         target = out_dir if out_dir is not None else Path("bemdem-out") / m.name
     from bemdem.runner import run_model
 
-    extra = {"overwrite": True} if overwrite else {}
+    extra: dict[str, bool] = {"overwrite": True} if overwrite else {}
+    if force:
+        extra["force"] = True
     try:
         summary = run_model(m, out_dir=target, quiet=quiet, resume=resume is not None,
                             **extra)
@@ -262,13 +275,14 @@ def check(
         str, typer.Argument(metavar="MODEL", help="Model YAML file or built-in example name.")
     ],
     set_: SetOpt = None,
+    force: ForceOpt = False,
 ) -> None:
     """Validate a model without running it."""
     from bemdem.model.load import load_model
     m = load_model(model, set_ or ())
     from bemdem.runner.build import check_model
 
-    notes = check_model(m)
+    notes = check_model(m, **({"force": True} if force else {}))
     for note in notes:
         out.print(Text(f"note: {note}"), soft_wrap=True)
     n_cond = sum(len(getattr(s, "conditions", [])) for s in m.subdomains.values())

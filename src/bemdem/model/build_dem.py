@@ -30,7 +30,7 @@ from bemdem.dem.state import Discs
 from bemdem.errors import ModelError
 from bemdem.model.schema import BondSpec, DemRegionSpec, DemSubdomain, Model, PackingSpec
 
-__all__ = ["DemSetup", "build_dem", "dem_contains", "edge_particles", "pack_and_bond",
+__all__ = ["keyed", "DemSetup", "build_dem", "dem_contains", "edge_particles", "pack_and_bond",
            "region_edges"]
 
 
@@ -63,6 +63,23 @@ class DemSetup:
     notes: list[str] = field(default_factory=list)
 
 
+#: The function names dem/packing.py's messages start with: a builder reports the message
+#: under the model's key path instead.
+_PACKING_PREFIXES = ("hexagonal_lattice: ", "square_lattice: ", "random_packing: ",
+                     "Region2D.annulus: ", "Region2D: ")
+
+
+def keyed(label: str, exc: Exception, tail: str = "") -> ModelError:
+    """``exc`` reported under the key path ``label`` (``subdomains.X.packing: ...``), without
+    the name of the function of :mod:`bemdem.dem.packing` that raised it."""
+    text = str(exc)
+    for prefix in _PACKING_PREFIXES:
+        if text.startswith(prefix):
+            text = text[len(prefix):]
+            break
+    return ModelError(f"{label}: {text}{tail}")
+
+
 def region_edges(r: DemRegionSpec, label: str) -> tuple[Region2D, list[tuple]]:
     """Region and its named edges: ("segment", a, b, outward normal, name) or
     ("circle", center, radius, +1 outward / -1 inward normal, name)."""
@@ -80,7 +97,7 @@ def region_edges(r: DemRegionSpec, label: str) -> tuple[Region2D, list[tuple]]:
         holes = tuple(np.asarray(h, float) for h in r.holes)
         reg = Region2D(outer, holes)
     except ModelError as exc:
-        raise ModelError(f"{label}: {exc}") from None
+        raise keyed(label, exc) from None
     edges = []
     for ring, ring_names, is_hole in [(outer, names[: len(outer)], False)] + [
         (h, ["hole"] * len(h), True) for h in holes
@@ -189,7 +206,7 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
     except ModelError as exc:
         asked = (f" (radius {float(pk_spec.radius):g} m asked, fitted to whole columns)"
                  if notes else "")
-        raise ModelError(f"{label}.packing: {exc}{asked}") from None
+        raise keyed(f"{label}.packing", exc, asked) from None
     t = float(model.thickness)
     cal = None
     kn, kt = bs.kn, bs.kt
@@ -202,7 +219,7 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
                             bond_range=float(bs.range),
                             radius=None if pk_spec.kind == "random" else float(pk.radii[0]))
         except ModelError as exc:
-            raise ModelError(f"{label}.bonds.kn: auto: {exc}") from None
+            raise keyed(f"{label}.bonds.kn: auto", exc) from None
         kn = cal.kn if kn == "auto" else float(kn)
         kt = cal.kt if kt == "auto" else float(kt)
     r = pk.radii
@@ -289,8 +306,12 @@ def build_dem(model: Model, name: str) -> DemSetup:
     discs.f_ext[mask] = 0.0
     dt = spec.time_step.dt
     damping = Damping(spec.damping.kind, float(spec.damping.coefficient))
-    sim = Simulation(discs, bonds, law, damping, dt=dt, safety=float(spec.time_step.safety),
-                     skin=0.1 * float(np.mean(r)))
+    try:
+        sim = Simulation(discs, bonds, law, damping, dt=dt,
+                         safety=float(spec.time_step.safety), skin=0.1 * float(np.mean(r)))
+    except ModelError as exc:
+        raise keyed(f"{label}.time_step", exc,
+                    f" ({n} disc(s), {len(bonds.i)} bond(s) in the packing)") from None
     coord = mean_coordination(n, np.column_stack([bonds.i, bonds.j]))
     return DemSetup(name, spec, region, pk, sim, cal, (mask, target), edge_ids, coord, cell,
                     notes)

@@ -45,7 +45,7 @@ from bemdem.fem.mesh import (
     polygon_mesh,
     read_mesh,
 )
-from bemdem.model.build_dem import edge_particles, pack_and_bond, region_edges
+from bemdem.model.build_dem import edge_particles, keyed, pack_and_bond, region_edges
 from bemdem.model.schema import DemFemSubdomain, Model
 
 __all__ = ["DemFemSetup", "build_demfem"]
@@ -177,7 +177,7 @@ def _fem_zone(spec: DemFemSubdomain, label: str, divisions: dict | None):
                        for k in range(len(b.polygon))]
             mesh = polygon_mesh(np.asarray(b.polygon, float), size, f.element, div)
     except ModelError as exc:
-        raise ModelError(f"{label}.fem: {exc}") from None
+        raise keyed(f"{label}.fem", exc) from None
     return mesh, region, edges
 
 
@@ -224,7 +224,7 @@ def _opening(spec, label: str) -> Region2D:
             return Region2D.annulus(tuple(c.center), 0.0, float(c.radius))
         return Region2D(np.asarray(ex.polygon, float))
     except ModelError as exc:
-        raise ModelError(f"{label}.excavation: {exc}") from None
+        raise keyed(f"{label}.excavation", exc) from None
 
 
 def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
@@ -254,7 +254,7 @@ def _excavate(spec, label, pk: Packing, bonds: Bonds, dem_region: Region2D,
                                              weight=bridging.alpha, offset=offset,
                                              keep=tied, relaxed=relaxed)
     except ModelError as exc:
-        raise ModelError(f"{label}.excavation: {exc}") from None
+        raise keyed(f"{label}.excavation", exc) from None
     ex = spec.excavation
     exc = Excavation(opening, ex.name, wall, support, int(np.count_nonzero(~keep)),
                      [float(s) for s in ex.stages], offset)
@@ -446,7 +446,7 @@ def build_demfem(model: Model, name: str, divisions: dict | None = None) -> DemF
             dt=spec.time_step.dt, safety=float(spec.time_step.safety),
             untied=np.arange(n_all) >= n_real)
     except ModelError as exc:
-        raise ModelError(f"{label}: {exc}") from None
+        raise keyed(f"{label}", exc) from None
     system.notes += pk_notes
     system.fem.f_ext[:] = f_nodes
     system.fem.f_ext[fmask] = 0.0
@@ -507,7 +507,7 @@ class _Parts:
                                                          spec.fem.size or np.inf)),
                                 particles=(pk.positions, pk.radii))
         except ModelError as exc:
-            raise ModelError(f"{label}.overlap: {exc}") from None
+            raise keyed(f"{label}.overlap", exc) from None
         flush = _flush_note(bridging, pk, label)
         if flush:
             pk_notes.append(flush)

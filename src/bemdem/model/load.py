@@ -669,6 +669,9 @@ def load_model(source: str | Path | Mapping | Model | None = None,
     if source is None:
         source = DEFAULT_EXAMPLE
     path = Path(source)
+    if path.is_dir():
+        raise ModelError(f"MODEL {source} is a directory; give a YAML file or a built-in "
+                         "example name")
     if path.is_file():
         where = str(path)
         text = _read(path)

@@ -54,6 +54,8 @@ class RunContext:
     ----------
     model, out (the writer), report (timings and events), summary (``summary.json``)
     resume : continue a staged excavation saved in ``out``
+    force : go on when the model's estimated memory exceeds the machine's
+    noted : how many of the summary's notes were printed (emitted as Note events)
     built : the subdomains (:class:`~bemdem.runner.build.Built`)
     solutions : BEM name -> boundary solution; histories : DEM name -> its History
     partners, ifaces : the coupling's, when the model is coupled
@@ -65,6 +67,8 @@ class RunContext:
     report: Reporter
     summary: dict
     resume: bool = False
+    force: bool = False
+    noted: int = 0
     built: Built | None = None
     solutions: dict = field(default_factory=dict)
     histories: dict = field(default_factory=dict)
@@ -93,10 +97,20 @@ class RunContext:
 def build_phase(ctx: RunContext) -> None:
     """Meshes, packings, the overlap and the probes' owners."""
     with ctx.report.phase("build", "building meshes and packings"):
-        ctx.built = build(ctx.model)
+        ctx.built = build(ctx.model, ctx.force)
     ctx.summary["notes"] += ctx.built.notes
+    _emit_notes(ctx)
     for name, reg in ctx.built.regions.items():
         ctx.summary["subdomains"][name] = BEM.summary(reg)
+
+
+def _emit_notes(ctx: RunContext) -> None:
+    """The summary's notes not yet emitted, as Note events (``note: ...`` on the console
+    of a run that is not quiet)."""
+    notes = ctx.summary["notes"]
+    for text in notes[ctx.noted:]:
+        ctx.report.note(f"note: {text}")
+    ctx.noted = len(notes)
 
 
 def solve_phase(ctx: RunContext) -> None:
@@ -276,7 +290,7 @@ def _new_summary(model: Model, report: Reporter, out: Outputs) -> dict:
 
 
 def run(model: Model, out: Path | str | None = None, quiet: bool = True, on_event=None,
-        resume: bool = False, overwrite: bool = False) -> Result:
+        resume: bool = False, overwrite: bool = False, force: bool = False) -> Result:
     """Run ``model``; return its :class:`~bemdem.runner.result.Result`.
 
     Parameters
@@ -293,6 +307,8 @@ def run(model: Model, out: Path | str | None = None, quiet: bool = True, on_even
     overwrite : replace the results of another run in ``out`` (what its ``summary.json``
         lists in ``files``, the summary and ``state/``; nothing else); without it a folder
         holding a ``summary.json`` is refused
+    force : go on when the memory the model is estimated to need exceeds the machine's
+        available memory (otherwise refused with a ModelError before anything is built)
 
     The folder is locked while the run writes (``.bemdem.lock``), and ``summary.json`` is
     written with ``status: running`` at the start and completed at the end: ``ok``,
@@ -322,7 +338,7 @@ def run(model: Model, out: Path | str | None = None, quiet: bool = True, on_even
                 report.note(finished[1])
                 return finished[0]
             ctx = RunContext(model, outputs, report, _new_summary(model, report, outputs),
-                             resume)
+                             resume, force)
             outputs.json("summary.json", ctx.summary)  # status: running
             return _run_phases(ctx)
         finally:
@@ -446,9 +462,14 @@ def _failed(ctx: RunContext, message: str) -> None:
 def _finish(ctx: RunContext, t0: float) -> None:
     ctx.summary["timings"]["total"] = time.perf_counter() - t0
     ctx.out.json("summary.json", ctx.summary)
+    try:  # the notes added after the build (solves, excavation, coupling), once written
+        _emit_notes(ctx)
+    except ev.StopRun:
+        pass
 
 
 def run_model(model: Model, out_dir: Path, quiet: bool = False, resume: bool = False,
-              overwrite: bool = False) -> dict:
+              overwrite: bool = False, force: bool = False) -> dict:
     """``bemdem run``: :func:`run` into ``out_dir``; returns the summary."""
-    return run(model, out=out_dir, quiet=quiet, resume=resume, overwrite=overwrite).summary
+    return run(model, out=out_dir, quiet=quiet, resume=resume, overwrite=overwrite,
+               force=force).summary

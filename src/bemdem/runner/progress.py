@@ -189,4 +189,5 @@ class ConsolePrinter:
             self._update(f"DEM t = {event.time:.4g} s, step {event.step}, unbalanced ratio "
                          f"{event.unbalanced_ratio:.2g}{goal}")
         elif isinstance(event, ev.Note):
-            self._line(event.text)
+            # as written: a note's brackets ("[0.5, 0.5]") are not markup
+            self.console.print(event.text, markup=False, soft_wrap=True, highlight=False)
