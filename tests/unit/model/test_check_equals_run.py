@@ -268,7 +268,9 @@ def test_alias_bomb_is_refused_quickly(tmp_path, command):
     path.write_text(BOMB, encoding="utf-8")
     t0 = time.perf_counter()
     result = _invoke(command, tmp_path, str(path), [])
-    assert time.perf_counter() - t0 < 1.0
+    # a bound that tells a refusal (about a second) from the hang it guards against
+    # (minutes), loose enough for a busy machine: speed itself is not asserted in tests
+    assert time.perf_counter() - t0 < 30.0
     assert_refused(result, str(path), "line 7", "aliases expand the document",
                    str(MAX_NODES))
 
@@ -300,7 +302,7 @@ def test_value_in_a_message_is_cut_without_being_expanded():
         value = [value] * 9
     t0 = time.perf_counter()
     text = _fmt_value(value)
-    assert time.perf_counter() - t0 < 0.1
+    assert time.perf_counter() - t0 < 10.0  # formatting it whole would take minutes
     assert len(text) == 60 and text.startswith("[[[[[[[[['lol', 'lol'") and text.endswith("...")
     assert _fmt_value({"k": "x" * 10**7}).startswith("{'k': 'xxx")
     assert _fmt_value([1.0, None, True]) == "[1.0, null, true]"

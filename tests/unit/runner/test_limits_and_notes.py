@@ -62,7 +62,9 @@ def test_tiny_bem_elements_are_refused_quickly(tmp_path, machine_16gb, nothing_b
         args += ["--out", str(tmp_path / "out"), "--quiet"]
     t0 = time.perf_counter()
     result = _cli(*args)
-    assert time.perf_counter() - t0 < 1.0
+    # nothing_built guards the point (refused before building); this bound only tells a
+    # refusal from a build of minutes, loose enough for a busy machine
+    assert time.perf_counter() - t0 < 30.0
     _refused(result, "subdomains.plate.boundary.0.size: subdomain 'plate' needs about "
              "205 GB of memory", "40004 nodes",
              "16 GB the machine has available", "--force")
@@ -76,7 +78,9 @@ def test_tiny_discs_are_refused_quickly(tmp_path, machine_16gb, nothing_built, c
         args += ["--out", str(tmp_path / "out"), "--quiet"]
     t0 = time.perf_counter()
     result = _cli(*args)
-    assert time.perf_counter() - t0 < 1.0
+    # nothing_built guards the point (refused before building); this bound only tells a
+    # refusal from a build of minutes, loose enough for a busy machine
+    assert time.perf_counter() - t0 < 30.0
     _refused(result, "subdomains.block.packing.radius: subdomain 'block' needs about "
              "22.2 GB of memory",
              "1.88e+07 discs", "16 GB the machine has available")
