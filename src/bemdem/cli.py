@@ -327,9 +327,59 @@ def show(
     typer.echo(text, nl=not text.endswith("\n"))
 
 
+def _calibrate_strengths(model: str, subdomain: str, sets, seeds: int, width: float,
+                         out_dir: Path | None) -> None:
+    """``bemdem calibrate MODEL --subdomain NAME``: target against achieved, the bonds."""
+    import yaml
+
+    from bemdem.errors import ModelError
+    from bemdem.laboratory import calibrate_strengths
+    from bemdem.model.load import load_model
+
+    if seeds < 1:
+        raise ModelError(f"--seeds must be at least 1 (got {seeds})")
+    m = load_model(model, sets)
+    c = calibrate_strengths(m, subdomain, seeds=tuple(range(1, seeds + 1)), width=width,
+                            out=out_dir)
+    table = Table(title=f"strength calibration of '{subdomain}' ({c.law}, range {c.range:g}, "
+                  f"{len(c.seeds)} seed(s), {c.lab_runs} lab tests, {c.seconds:.0f} s)")
+    for col in ("quantity", "target (MPa)", "achieved (MPa)", "scatter (MPa)", "error"):
+        table.add_column(col)
+    for key, label in (("ucs", "UCS"), ("tensile", "Brazilian")):
+        a = c.achieved[key]
+        table.add_row(Text(label), Text(f"{c.target[key] / 1e6:.4g}"),
+                      Text(f"{a['mean'] / 1e6:.4g}"), Text(f"{a['std'] / 1e6:.3g}"),
+                      Text(f"{100 * a['error']:+.1f}%"))
+    out.print(table)
+    for note in c.notes:
+        out.print(Text(f"note: {note}"), soft_wrap=True)
+    out.print(Text("bonds (paste into the subdomain):"), soft_wrap=True)
+    out.print(Text(yaml.safe_dump({"bonds": c.bonds}, sort_keys=False).rstrip()),
+              soft_wrap=True)
+    if not c.converged:
+        _error(f"the calibration did not meet the targets within {100 * c.tolerance:g}% in "
+               f"{c.evaluations} evaluations; the best parameters found are above")
+        raise typer.Exit(EXIT_NOT_CONVERGED)
+
+
 @app.command()
 @_guarded
 def calibrate(
+    model: Annotated[
+        str | None,
+        typer.Argument(metavar="[MODEL]", help="With --subdomain: calibrate that subdomain's "
+                       "bond strengths to its material's strength block (UCS, Brazilian) on "
+                       "the virtual laboratory.", show_default=False),
+    ] = None,
+    subdomain: Annotated[str | None, typer.Option(
+        "--subdomain", metavar="NAME", help="The dem or dem_fem subdomain (with MODEL).",
+        show_default=False)] = None,
+    set_: SetOpt = None,
+    seeds: Annotated[int, typer.Option(help="With MODEL: packing seeds averaged.")] = 1,
+    width: Annotated[float, typer.Option(help="With MODEL: specimen width, diameters.")] = 20.0,
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", metavar="DIR", help="With MODEL: write calibration.json there.",
+        show_default=False)] = None,
     packing: Annotated[str, typer.Option(help="square, hexagonal or random.")] = "hexagonal",
     E: Annotated[float, typer.Option("--E", help="Target Young's modulus, Pa.")] = 1.0e10,
     nu: Annotated[float, typer.Option("--nu", help="Target Poisson's ratio.")] = 0.2,
@@ -339,10 +389,17 @@ def calibrate(
     r_max: Annotated[float | None, typer.Option(help="Random packing: largest radius, m.")] = None,
     seed: Annotated[int, typer.Option(help="Random packing: seed.")] = 0,
 ) -> None:
-    """Bond stiffnesses kn, kt for a target E and nu (lattice formulas or a virtual test)."""
+    """Bond stiffnesses kn, kt for a target E and nu (lattice formulas or a virtual test);
+    with MODEL --subdomain NAME, the bond strengths for the material's UCS and Brazilian
+    strength."""
     from bemdem.dem.calibrate import calibrate as run_calibration
     from bemdem.errors import ModelError
 
+    if model is not None or subdomain is not None:
+        if model is None or subdomain is None:
+            raise ModelError("calibrate: give MODEL and --subdomain NAME together")
+        _calibrate_strengths(model, subdomain, set_ or (), seeds, width, out_dir)
+        return
     if plane not in ("strain", "stress"):
         raise ModelError(f"--plane must be strain or stress (got {plane!r})")
     c = run_calibration(packing, E, nu, thickness, plane, r_min, r_max, seed)

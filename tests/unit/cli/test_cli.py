@@ -305,3 +305,13 @@ def test_show_unknown(cli, examples_dir):
     assert "no built-in example named 'nope'" in result.stderr
     assert "compression, kirsch, plate" in result.stderr
     no_traceback(result)
+
+
+def test_calibrate_strengths_needs_model_and_subdomain(cli):
+    result = cli.invoke(app, ["calibrate", "dem_block"])
+    assert result.exit_code == 2
+    assert "give MODEL and --subdomain NAME together" in result.stderr
+    no_traceback(result)
+    result = cli.invoke(app, ["calibrate", "kirsch", "--subdomain", "rock"])
+    assert result.exit_code == 2 and "dem or dem_fem subdomain" in result.stderr
+    no_traceback(result)
