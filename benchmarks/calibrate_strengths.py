@@ -60,6 +60,14 @@ def model(case: dict) -> dict:
                 "bonds": bonds}}}
 
 
+def show(h: dict) -> None:
+    """One evaluation, as it comes."""
+    print(f"    sigma_t {h['sigma_t'] / 1e6:7.2f} MPa, c/sigma_t {h['ratio_c_t']:6.3g}: "
+          f"UCS {h['ucs']['mean'] / 1e6:7.2f}, BTS {h['tensile']['mean'] / 1e6:6.2f}, "
+          f"UCS/BTS {h['ucs_over_bts']:5.2f} {','.join(sorted(set(h['statuses'])))}",
+          flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--width", type=float, default=20.0)
@@ -82,7 +90,7 @@ def main() -> None:
         try:
             res = calibrate_strengths(model(case), "rock", seeds=args.seeds,
                                       width=args.width, tolerance=args.tolerance,
-                                      max_evaluations=args.max_evaluations)
+                                      max_evaluations=args.max_evaluations, progress=show)
         except ModelError as err:
             print(f"  refused after {time.perf_counter() - t0:.0f} s "
                   f"(load average {os.getloadavg()[0]:.2f}): {err}")
@@ -96,10 +104,6 @@ def main() -> None:
               f"converged {res.converged}; c/sigma_t {res.ratio:.3g}; bonds {res.bonds}")
         print(f"  {res.evaluations} evaluations, {res.lab_runs} lab runs, {res.seconds:.0f} s "
               f"(load average {os.getloadavg()[0]:.2f})")
-        for h in res.history:
-            print(f"    sigma_t {h['sigma_t'] / 1e6:7.2f} MPa, c/sigma_t {h['ratio_c_t']:6.3g}: "
-                  f"UCS {h['ucs']['mean'] / 1e6:7.2f}, BTS {h['tensile']['mean'] / 1e6:6.2f}, "
-                  f"UCS/BTS {h['ucs_over_bts']:5.2f} {','.join(sorted(set(h['statuses'])))}")
         for note in res.notes:
             print(f"  note: {note}")
 

@@ -13,7 +13,10 @@ degree one in the displacements.  The laboratory's platen speed and strain limit
 proportional to the smallest bond strength.  Multiplying both strengths by a factor
 ``k`` at fixed stiffness therefore multiplies every displacement and force of the run,
 step by step, by ``k``: UCS and BTS both scale by ``k`` (exact up to the change of the
-geometry with the small strains; measured within 1-3%).  The ratio UCS / BTS is then a
+geometry with the strains, which is not small everywhere: measured within 1-3% at
+range 1 on 10-12 diameters, but for a 12-diameter Brazilian disc at range 1.5 doubling
+both strengths gave 2.54 times the BTS, probably because the flat walls' contact arc
+widens with their absolute travel, a length that does not scale).  The ratio UCS / BTS is then a
 function of ``q = c / sigma_t`` alone, and the calibration is
 
 1. a 1-D root-finding of ``log R(q) = log(UCS_t / BTS_t)`` over ``log q`` in a bounded
@@ -22,7 +25,9 @@ function of ``q = c / sigma_t`` alone, and the calibration is
    bracketed from the start ratio by one step of an assumed slope
    ``d log R / d log q = 0.5`` and then the interval's bound on that side;
 2. one scaling: ``k = sqrt(UCS_t BTS_t / (UCS BTS))``, the least-squares factor in log
-   scale, which matches both targets once the ratio is matched.
+   scale, which matches both targets once the ratio is matched (and, should a small
+   specimen's peak not follow the scaling closely enough, a secant on ``log(UCS BTS)``
+   against ``log sigma_t`` at that ratio).
 
 Each evaluation is already run at the scale the previous one asked for, so the last
 evaluation of the search usually is the answer (no separate verification run); the
@@ -41,6 +46,7 @@ from __future__ import annotations
 import json
 import math
 import time as _time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -146,7 +152,9 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                         tolerance: float = 0.05, max_evaluations: int = 12,
                         out: str | Path | None = None,
                         ratio_bounds: tuple[float, float] = (0.5, 20.0),
-                        threads: int | None = None) -> StrengthCalibration:
+                        threads: int | None = None,
+                        progress: Callable[[dict], None] | None = None
+                        ) -> StrengthCalibration:
     """Find the bonds' tensile and shear strengths that give a rock's UCS and BTS.
 
     Parameters
@@ -175,6 +183,8 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
         The interval of ``c / sigma_t`` searched.
     threads : int, optional
         Numba threads of each laboratory run (see :func:`run_lab`).
+    progress : callable, optional
+        Called with each evaluation's record (a dict as in ``history``).
 
     Returns
     -------
@@ -188,7 +198,8 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
         No targets (the message names ``materials.NAME.strength``), a subdomain that is
         not dem or dem_fem, bad options, or a target ratio UCS/BTS outside the reachable
         interval (the message gives it and what to change: ``bonds.law: mohr_coulomb``
-        and a larger ``bonds.range``).
+        and a larger ``bonds.range``; the error's ``history`` and ``reachable``
+        attributes hold the evaluations).
     """
     t_start = _time.perf_counter()
     m = load_model(model)
@@ -277,6 +288,8 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
             notes.append(f"evaluation {len(history) + 1} (c/sigma_t {q:.4g}): lab status "
                          f"{', '.join(bad)}")
         history.append(rec)
+        if progress is not None:
+            progress(rec)
         # the next evaluation at the scale this one asks for (the ratio does not depend
         # on it)
         state["scale"] = s * math.sqrt(ucs_t * bts_t / (np.mean(u) * np.mean(b)))
@@ -348,19 +361,30 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                and not any(abs(math.log(r["ucs_over_bts"] / r_t)) <= math.log1p(tolerance)
                            for r in history))
 
-    # the ratio matched but not yet both strengths: scale (exact up to a few %)
+    # the ratio matched but not yet both strengths: scale.  UCS BTS grows as the square
+    # of the common factor; two runs at the ratio measure that exponent (a small
+    # specimen's peak is sensitive to its crack path), kept within [1, 4]
+    goal = math.log(ucs_t * bts_t)
+
+    def lp(r):
+        return math.log(r["ucs"]["mean"] * r["tensile"]["mean"])
+
     try:
-        while not refused and history:
-            best = min(history, key=lambda r: abs(math.log(r["ucs_over_bts"] / r_t)))
-            last = history[-1]
-            if met(last) or met(best):
-                break
-            best_q = best["ratio_c_t"]
-            state["scale"] = best["sigma_t"] * math.sqrt(
-                ucs_t * bts_t / (best["ucs"]["mean"] * best["tensile"]["mean"]))
-            if last["ratio_c_t"] == best_q and abs(last["sigma_t"] / state["scale"] - 1) < 1e-3:
+        while not refused and history and not any(met(r) for r in history):
+            q = min(history, key=lambda r: abs(math.log(r["ucs_over_bts"] / r_t)))[
+                "ratio_c_t"]
+            same = sorted((r for r in history if r["ratio_c_t"] == q),
+                          key=lambda r: abs(lp(r) - goal))
+            slope = 2.0
+            if len(same) >= 2 and same[0]["sigma_t"] != same[1]["sigma_t"]:
+                slope = float(np.clip((lp(same[0]) - lp(same[1]))
+                                      / math.log(same[0]["sigma_t"] / same[1]["sigma_t"]),
+                                      1.0, 4.0))
+            s_new = same[0]["sigma_t"] * math.exp((goal - lp(same[0])) / slope)
+            if any(abs(r["sigma_t"] / s_new - 1) < 1e-3 for r in same):
                 break  # this very point was already run
-            evaluate(best_q)
+            state["scale"] = s_new
+            evaluate(q)
     except _Budget:
         pass
 
@@ -373,18 +397,22 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                  + (f", bonds.friction_angle: {spec.friction_angle:g}"
                     if law == "mohr_coulomb" else ""))
         if r_t > reachable[1]:
-            hint = ("a higher ratio needs bonds.law: mohr_coulomb with a bonds."
-                    "friction_angle and a larger bonds.range (docs/bond_laws.md: the "
-                    "contact law at range 1.0 reaches UCS/BTS about 9; range 1.8 about "
-                    "11 to 14)")
+            hint = ("a higher ratio needs "
+                    + ("bonds.law: mohr_coulomb with a bonds.friction_angle and "
+                       if law == "contact" else "a larger bonds.friction_angle or ")
+                    + "a larger bonds.range (docs/bond_laws.md: the contact law at range "
+                    "1.0 reaches UCS/BTS about 9; mohr_coulomb at range 1.8 about 11 to "
+                    "14 with nu 0.2); a smaller nu (a larger kt / kn) raises it too")
         else:
             hint = "a lower ratio needs a smaller bonds.range or the contact law"
-        raise ModelError(
+        err = ModelError(
             f"materials.{mat_name}.strength: the target UCS/BTS = {r_t:.3g} "
             f"({ucs_t:.4g} / {bts_t:.4g} Pa) is beyond what subdomain {subdomain!r} "
             f"reaches with {where}: UCS/BTS from {reachable[0]:.3g} to "
             f"{reachable[1]:.3g} over c/sigma_t in [{lo_q:g}, {hi_q:g}] ({pts}; width "
             f"{width:g} diameters, seeds {list(seeds)}); {hint}")
+        err.history, err.reachable = history, reachable
+        raise err
 
     best = min(history, key=lambda r: max(abs(r["ucs"]["error"]),
                                           abs(r["tensile"]["error"])))
