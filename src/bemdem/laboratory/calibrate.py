@@ -247,14 +247,23 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
     state = {"scale": s_cur}
 
     def lab(test, mm, seed):
-        res = run_lab(test, mm, subdomain, width=width, seed=seed, threads=threads)
+        opts = {"width": width, "seed": seed, "threads": threads}
+        res = run_lab(test, mm, subdomain, **opts)
         runs[0] += 1
         if res.status == "unbalanced":
             # too fast for this specimen: once more at half the speed
             notes.append(f"{test} seed {seed} sigma_t {mm_sigma(mm):.4g}: unbalanced, "
                          f"rerun at half the platen speed")
-            res = run_lab(test, mm, subdomain, width=width, seed=seed, threads=threads,
-                          transits=80.0)
+            opts["transits"] = 80.0
+            res = run_lab(test, mm, subdomain, **opts)
+            runs[0] += 1
+        if res.status == "no_peak" and test == "ucs":
+            # a wide range strengthens past the default strain limit (20 reference
+            # strains): once more to three times it, which keeps the scaling
+            limit = 60.0 * res.summary["loading_rate"]["reference_strain"]
+            notes.append(f"ucs seed {seed} sigma_t {mm_sigma(mm):.4g}: no peak within "
+                         f"the strain limit, rerun to {limit:.3g}")
+            res = run_lab(test, mm, subdomain, strain_limit=limit, **opts)
             runs[0] += 1
         return res
 
