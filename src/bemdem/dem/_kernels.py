@@ -275,13 +275,29 @@ def integrate(x0, u, v, th, om, r, m, inertia, fix, vpres, f_ext, m_ext, scale, 
 # ---------------------------------------------------------------- neighbour search
 @njit(cache=True)
 def _cells(pos, cell):
-    """Counting sort of the particles into square cells of side >= ``cell``; the side grows
-    when the particles spread out, so that there are never more than ``4 n + 16`` cells."""
-    lo_x = pos[:, 0].min()
-    lo_y = pos[:, 1].min()
+    """Counting sort of the particles into square cells of side >= ``cell``.
+
+    The grid covers the bulk of the particles, the box between their 1st and 99th
+    percentiles of each coordinate (all of them when there are fewer than 200), and its side
+    grows when the bulk spreads out, so that there are never more than ``4 n + 16`` cells.
+    Particles outside the box (discs that fly off) go to its border cells: the index is
+    clamped, which keeps any two particles closer than ``cell`` in the same or adjacent
+    cells.  Without the box, one disc far away made the cells so large that the whole
+    assembly fell into one and each neighbour rebuild cost ``n^2`` (1.2 s for 20 000 discs
+    with one 10 km away, at every step while it flew).
+    """
     n = pos.shape[0]
-    ext_x = pos[:, 0].max() - lo_x
-    ext_y = pos[:, 1].max() - lo_y
+    if n < 200:
+        lo_x = pos[:, 0].min()
+        lo_y = pos[:, 1].min()
+        hi_x = pos[:, 0].max()
+        hi_y = pos[:, 1].max()
+    else:
+        qx = np.quantile(pos[:, 0], np.array([0.01, 0.99]))
+        qy = np.quantile(pos[:, 1], np.array([0.01, 0.99]))
+        lo_x, hi_x, lo_y, hi_y = qx[0], qx[1], qy[0], qy[1]
+    ext_x = hi_x - lo_x
+    ext_y = hi_y - lo_y
     cells = 4.0 * n + 16.0
     cell = max(cell, np.sqrt(ext_x * ext_y / cells), max(ext_x, ext_y) / cells)
     cell *= 1.0 + 1e-12
@@ -289,9 +305,9 @@ def _cells(pos, cell):
     ny = int(ext_y / cell) + 1
     cid = np.empty(n, dtype=np.int64)
     for i in range(n):
-        cx = int((pos[i, 0] - lo_x) / cell)
-        cy = int((pos[i, 1] - lo_y) / cell)
-        cid[i] = cy * nx + cx
+        fx = min(max((pos[i, 0] - lo_x) / cell, 0.0), nx - 1.0)
+        fy = min(max((pos[i, 1] - lo_y) / cell, 0.0), ny - 1.0)
+        cid[i] = int(fy) * nx + int(fx)
     count = np.zeros(nx * ny + 1, dtype=np.int64)
     for i in range(n):
         count[cid[i] + 1] += 1

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bemdem.dem.simulation import Simulation
+from bemdem.dem.simulation import Simulation, keyboard_interrupts
 from bemdem.errors import ModelError, SolverError
 
 __all__ = ["History", "ramp_and_hold", "run_to_equilibrium", "SHORT_RAMP_STEPS"]
@@ -74,7 +74,8 @@ def ramp_and_hold(sim: Simulation, ramp: float, total: float, interval: int = 20
     while done < n_total:
         end = n_ramp if done < n_ramp else n_total
         k = min(interval, end - done)
-        sim.step(k, load=scale)
+        with keyboard_interrupts():  # a DEM/FEM system's kernels too
+            sim.step(k, load=scale)
         done += k
         if done == n_ramp and prescribed is not None:
             sim.hold()
@@ -104,7 +105,8 @@ def run_to_equilibrium(sim: Simulation, ratio: float = 1e-5, kinetic: float | No
     e0 = sim.total_energy()
     done = 0
     while True:
-        sim.step(interval, load=load)
+        with keyboard_interrupts():  # a DEM/FEM system's kernels too
+            sim.step(interval, load=load)
         done += interval
         d = sim.diagnostics()
         hist.rows.append(d)

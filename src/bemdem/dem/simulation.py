@@ -9,7 +9,9 @@ sums them per particle and advances it by paper eqs. 7-12 (in parallel over part
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import functools
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +21,48 @@ from bemdem.dem.bonds import Bonds, ContactLaw
 from bemdem.dem.state import Discs
 from bemdem.errors import ModelError, SolverError
 
-__all__ = ["BOND_STATE", "DISC_STATE", "Damping", "Simulation", "Wall"]
+__all__ = ["BOND_STATE", "DISC_STATE", "Damping", "Simulation", "Wall", "interrupt_of",
+           "keyboard_interrupts"]
+
+
+def interrupt_of(exc: BaseException) -> KeyboardInterrupt | None:
+    """The :class:`KeyboardInterrupt` behind ``exc`` (its cause or context chain), if any.
+
+    Ctrl-C that arrives while a numba kernel runs can surface as ``SystemError:
+    CPUDispatcher(<function ...>) returned a result with an exception set``, the
+    ``KeyboardInterrupt`` its cause (CPython's check of a C function's result): it is an
+    interruption, not an internal error.
+    """
+    seen: set[int] = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, KeyboardInterrupt):
+            return cur
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return None
+
+
+@contextmanager
+def keyboard_interrupts() -> Iterator[None]:
+    """Re-raise a ``SystemError`` that wraps Ctrl-C (see :func:`interrupt_of`) as the
+    :class:`KeyboardInterrupt` it is, so that a run stopped inside a kernel ends as
+    interrupted (exit code 130), not with an internal error."""
+    try:
+        yield
+    except SystemError as exc:
+        if interrupt_of(exc) is None:
+            raise
+        raise KeyboardInterrupt(f"interrupted in a kernel ({exc})") from exc
+
+
+def _interruptible(method):
+    @functools.wraps(method)
+    def wrapper(*args, **kwargs):
+        with keyboard_interrupts():
+            return method(*args, **kwargs)
+
+    return wrapper
 
 
 @dataclass(frozen=True)
@@ -151,6 +194,7 @@ class Simulation:
             self._wall_arr[k, 2:4] = nrm
             self._wall_arr[k, 4] = np.dot(w.velocity, [-nrm[1], nrm[0]])
 
+    @_interruptible
     def _rebuild(self):
         d = self.discs
         ci, cj, ft, ptr = K.neighbour_pairs(
@@ -325,13 +369,15 @@ class Simulation:
             dt *= np.sqrt(1.0 + xi * xi) - xi
         return float(dt)
 
+    @_interruptible
     def step(self, n: int = 1, load: float | Callable[[float], float] = 1.0,
              check_every: int = 100, check_end: bool = True) -> None:
         """Advance ``n`` steps.
 
         ``load`` scales the external forces: a number, or a function of time (e.g. a
         ramp).  Every ``check_every`` steps and at the end (unless ``check_end`` is false:
-        the caller checks) the state is checked for NaN.
+        the caller checks) the state is checked for NaN.  Ctrl-C in a kernel raises
+        :class:`KeyboardInterrupt` (see :func:`keyboard_interrupts`).
         """
         d, b, law = self.discs, self.bonds, self.law
         alpha = self.damping.coefficient if self.damping.kind == "local" else 0.0
