@@ -261,7 +261,14 @@ def _bem_nodes(sub) -> tuple[int, int, float, int]:
         quad = 2 if curve.element == "quadratic" else 1
         if getattr(curve, "polygon", None) is not None:
             v = np.asarray(curve.polygon, float)
-            lengths = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1)
+            with np.errstate(over="ignore", invalid="ignore"):
+                lengths = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1)
+            if not np.all(np.isfinite(lengths)):
+                e = int(np.flatnonzero(~np.isfinite(lengths))[0])
+                raise ModelError(
+                    f"boundary.{len(pieces)}.polygon: edge {e} from {v[e].tolist()} to "
+                    f"{v[(e + 1) % len(v)].tolist()} is too long to be measured (its length "
+                    "overflows); give coordinates of a size a model can have")
             pieces.append((curve.size, quad, lengths, len(v)))
         else:
             pieces.append((curve.size, quad, None, 2 * math.pi * float(curve.circle.radius)))
@@ -314,7 +321,10 @@ def estimate_resources(model: Model) -> list[Estimate]:
     out = []
     for name, sub in model.subdomains.items():
         if sub.type == "bem":
-            n, nt, length, k = _bem_nodes(sub)
+            try:
+                n, nt, length, k = _bem_nodes(sub)
+            except ModelError as exc:
+                raise ModelError(f"subdomains.{name}.{exc}") from None
             dof = 2.0 * n
             mem = 8.0 * dof * (dof + 2.0 * nt) + 8.0 * (BEM_DENSE_BLOCKS - 2) * dof * dof
             secs = BEM_SECONDS_PER_ENTRY * dof * (dof + 2 * nt) / 2 + (2 / 3) * dof ** 3 / LU_FLOPS

@@ -206,17 +206,7 @@ FAMILIES = {
 #: (family, a fragment of the failure's message, the reason).  A mutant that fails with
 #: the fragment is recorded and the search goes on; the family is then marked xfail with
 #: the reason and the mutants that hit it.
-OVERFLOW = ("runner/build.py _bem_nodes (estimate_resources, check_resources): a polygon "
-            "vertex at +-1e300 makes an edge length inf, math.ceil(inf / h) raises "
-            "OverflowError: check and run exit 1 with 'internal error: OverflowError: cannot "
-            "convert float infinity to integer' instead of 2 naming the vertex; reproducer: "
-            "bemdem check plate --set 'subdomains.plate.boundary.0.polygon=[[-1e300, 0], "
-            "[0.5, 0], [0.5, 1], [0, 1]]'")
-KNOWN: list[tuple[str, str, str]] = [
-    ("numbers-out-of-range", "OverflowError: cannot convert float infinity to integer",
-     OVERFLOW),
-    ("geometry-moved", "OverflowError: cannot convert float infinity to integer", OVERFLOW),
-]
+KNOWN: list[tuple[str, str, str]] = []
 
 COUNTS = {"checked": 0, "refused": 0, "run": 0}
 
@@ -327,7 +317,6 @@ def test_mutants_are_refused_cleanly_and_check_agrees_with_run(family, examples,
                                for reason, found in hits.items()))
 
 
-@pytest.mark.xfail(strict=True, reason=OVERFLOW)
 def test_a_vertex_at_1e300_is_refused_naming_it():
     polygon = "[[-1e300, 0], [0.5, 0], [0.5, 1], [0, 1]]"
     result = CliRunner().invoke(app, ["check", "plate", "--set",
