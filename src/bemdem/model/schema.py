@@ -1048,6 +1048,13 @@ class Model(_Strict):
 
     @model_validator(mode="after")
     def _check(self) -> Model:
+        problems = (self._material_problems() + self._reference_problems()
+                    + self._interface_problems())
+        _raise_problems("Model", problems)
+        return self
+
+    def _material_problems(self) -> list[InitErrorDetails]:
+        """Poisson's ratios admissible in the plane, subdomains' materials that exist."""
         problems: list[InitErrorDetails] = []
         for mat_name, mat in self.materials.items():
             nu = mat.nu
@@ -1072,12 +1079,22 @@ class Model(_Strict):
                         sub.material,
                     )
                 )
+        return problems
+
+    def _reference_problems(self) -> list[InitErrorDetails]:
+        """A uniaxial reference names an existing material."""
         ref = self.reference
         if ref is not None and ref.kind == "uniaxial" and ref.material not in self.materials:
-            problems.append(_problem(
+            return [_problem(
                 ("reference", ref.kind, "material"),
                 f"no material named {ref.material!r}; materials: {_join(self.materials)}",
-                ref.material))
+                ref.material)]
+        return []
+
+    def _interface_problems(self) -> list[InitErrorDetails]:
+        """Interfaces between two existing, different subdomains, along an edge both name,
+        never a ``dem`` one, and with no displacement condition on that edge."""
+        problems: list[InitErrorDetails] = []
         for k, iface in enumerate(self.interfaces):
             a, b = iface.between
             missing = [s for s in (a, b) if s not in self.subdomains]
@@ -1126,5 +1143,4 @@ class Model(_Strict):
                             f"the interface interfaces.{k} (between {a!r} and {b!r}): the "
                             "coupling sets the displacement there; drop the condition or the "
                             "interface", cond.on))
-        _raise_problems("Model", problems)
-        return self
+        return problems
