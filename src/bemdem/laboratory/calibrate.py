@@ -204,9 +204,44 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
     t_start = _time.perf_counter()
     m = load_model(model)
     prefix, spec = _bonds_key(m, subdomain)
-    sub = m.subdomains[subdomain]
-    mat_name = sub.material
+    mat_name = m.subdomains[subdomain].material
     block = m.materials[mat_name].strength
+    ucs_t, bts_t = _targets(mat_name, block, ucs, tensile)
+    seeds = tuple(int(s) for s in seeds)
+    lo_q, hi_q = (float(b) for b in ratio_bounds)
+    for name, val, ok in (("seeds", seeds, len(seeds) >= 1),
+                          ("tolerance", tolerance, 0 < tolerance < 1),
+                          ("max_evaluations", max_evaluations, int(max_evaluations) >= 2),
+                          ("width", width, math.isfinite(width) and width > 0),
+                          ("ratio_bounds", ratio_bounds, 0 < lo_q < hi_q)):
+        if not ok:
+            raise ModelError(f"{name}: out of range (got {val})")
+    search = _Search(m, subdomain, prefix, ucs_t, bts_t, seeds, width, threads, tolerance,
+                     max_evaluations, progress, (lo_q, hi_q))
+    # starting point: the model's strengths, else BTS-sized bonds at c = 3 sigma_t
+    if spec.tensile_strength is not None and spec.shear_strength is not None:
+        search.scale = float(spec.tensile_strength)
+        q0 = float(np.clip(spec.shear_strength / spec.tensile_strength, lo_q, hi_q))
+    else:
+        search.scale, q0 = bts_t, float(np.clip(3.0, lo_q, hi_q))
+    refused = search.find_ratio(math.log(q0))
+    if not refused:
+        search.match_strengths()
+    if refused:
+        raise search.refusal(spec, mat_name)
+    result = search.result(spec, mat_name, block, t_start)
+    if out is not None:
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / "calibration.json"
+        path.write_text(json.dumps(result.to_dict(), indent=2) + "\n")
+        result.files = [path]
+    return result
+
+
+def _targets(mat_name: str, block, ucs, tensile) -> tuple[float, float]:
+    """The target UCS and Brazilian strength (Pa): the arguments, else the material's
+    ``strength`` block."""
     if ucs is None or tensile is None:
         if block is None:
             raise ModelError(
@@ -221,65 +256,69 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
             raise ModelError(f"{name}: a strength > 0 Pa (got {val:g})")
     if not bts_t < ucs_t:
         raise ModelError(f"tensile: must be below ucs ({ucs_t:g} Pa) (got {bts_t:g})")
-    seeds = tuple(int(s) for s in seeds)
-    lo_q, hi_q = (float(b) for b in ratio_bounds)
-    for name, val, ok in (("seeds", seeds, len(seeds) >= 1),
-                          ("tolerance", tolerance, 0 < tolerance < 1),
-                          ("max_evaluations", max_evaluations, int(max_evaluations) >= 2),
-                          ("width", width, math.isfinite(width) and width > 0),
-                          ("ratio_bounds", ratio_bounds, 0 < lo_q < hi_q)):
-        if not ok:
-            raise ModelError(f"{name}: out of range (got {val})")
-    r_t = ucs_t / bts_t
-    law, rng = spec.law, float(spec.range)
+    return ucs_t, bts_t
 
-    # starting point: the model's strengths, else BTS-sized bonds at c = 3 sigma_t
-    if spec.tensile_strength is not None and spec.shear_strength is not None:
-        s_cur = float(spec.tensile_strength)
-        q0 = float(np.clip(spec.shear_strength / spec.tensile_strength, lo_q, hi_q))
-    else:
-        s_cur, q0 = bts_t, float(np.clip(3.0, lo_q, hi_q))
 
-    history: list[dict] = []
-    notes: list[str] = []
-    runs = [0]
-    cache: dict[float, dict] = {}
-    state = {"scale": s_cur}
+class _Search:
+    """The calibration's search: lab evaluations at a ratio ``q = c / sigma_t`` and a scale
+    ``sigma_t``, the root of ``log(UCS/BTS / target)`` in ``log q``, then the scaling.
 
-    def lab(test, mm, seed):
-        opts = {"width": width, "seed": seed, "threads": threads}
-        res = run_lab(test, mm, subdomain, **opts)
-        runs[0] += 1
+    Attributes
+    ----------
+    history : one record per evaluation; notes : remarks; runs : lab tests run
+    scale : the tensile strength of the next evaluation, Pa
+    """
+
+    def __init__(self, m, subdomain, prefix, ucs_t, bts_t, seeds, width, threads, tolerance,
+                 max_evaluations, progress, bounds):
+        self.m, self.subdomain, self.prefix = m, subdomain, prefix
+        self.ucs_t, self.bts_t, self.r_t = ucs_t, bts_t, ucs_t / bts_t
+        self.seeds, self.width, self.threads = seeds, width, threads
+        self.tolerance, self.max_evaluations, self.progress = (tolerance, max_evaluations,
+                                                               progress)
+        self.bounds = bounds
+        self.history: list[dict] = []
+        self.notes: list[str] = []
+        self.runs = 0
+        self.cache: dict[float, dict] = {}
+        self.scale = 0.0
+
+    def _sigma(self, mm):
+        return _bonds_key(mm, self.subdomain)[1].tensile_strength
+
+    def lab(self, test, mm, seed):
+        """One lab test, rerun slower if unbalanced and longer if a UCS has no peak."""
+        opts = {"width": self.width, "seed": seed, "threads": self.threads}
+        res = run_lab(test, mm, self.subdomain, **opts)
+        self.runs += 1
         if res.status == "unbalanced":
             # too fast for this specimen: once more at half the speed
-            notes.append(f"{test} seed {seed} sigma_t {mm_sigma(mm):.4g}: unbalanced, "
-                         f"rerun at half the platen speed")
+            self.notes.append(f"{test} seed {seed} sigma_t {self._sigma(mm):.4g}: unbalanced, "
+                              f"rerun at half the platen speed")
             opts["transits"] = 80.0
-            res = run_lab(test, mm, subdomain, **opts)
-            runs[0] += 1
+            res = run_lab(test, mm, self.subdomain, **opts)
+            self.runs += 1
         if res.status == "no_peak" and test == "ucs":
             # a wide range strengthens past the default strain limit (20 reference
             # strains): once more to three times it, which keeps the scaling
             limit = 60.0 * res.summary["loading_rate"]["reference_strain"]
-            notes.append(f"ucs seed {seed} sigma_t {mm_sigma(mm):.4g}: no peak within "
-                         f"the strain limit, rerun to {limit:.3g}")
-            res = run_lab(test, mm, subdomain, strain_limit=limit, **opts)
-            runs[0] += 1
+            self.notes.append(f"ucs seed {seed} sigma_t {self._sigma(mm):.4g}: no peak "
+                              f"within the strain limit, rerun to {limit:.3g}")
+            res = run_lab(test, mm, self.subdomain, strain_limit=limit, **opts)
+            self.runs += 1
         return res
 
-    def mm_sigma(mm):
-        return _bonds_key(mm, subdomain)[1].tensile_strength
-
-    def evaluate(q: float) -> dict:
-        if len(history) >= max_evaluations:
+    def evaluate(self, q: float) -> dict:
+        """UCS and BTS (mean over the seeds) at ratio ``q`` and the current scale."""
+        if len(self.history) >= self.max_evaluations:
             raise _Budget
-        s = state["scale"]
+        s = self.scale
         c = q * s
-        mm = load_model(m, {f"{prefix}.tensile_strength": s,
-                            f"{prefix}.shear_strength": c})
+        mm = load_model(self.m, {f"{self.prefix}.tensile_strength": s,
+                                 f"{self.prefix}.shear_strength": c})
         u, b, statuses, E, nu = [], [], [], [], []
-        for seed in seeds:
-            ru, rb = lab("ucs", mm, seed), lab("brazilian", mm, seed)
+        for seed in self.seeds:
+            ru, rb = self.lab("ucs", mm, seed), self.lab("brazilian", mm, seed)
             u.append(ru.peak_stress)
             b.append(rb.peak_stress)
             statuses += [ru.status, rb.status]
@@ -287,121 +326,136 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                 E.append(ru.E)
                 nu.append(ru.nu)
         rec = {"sigma_t": s, "c": c, "ratio_c_t": q,
-               "ucs": _stats(u, ucs_t), "tensile": _stats(b, bts_t),
+               "ucs": _stats(u, self.ucs_t), "tensile": _stats(b, self.bts_t),
                "ucs_over_bts": float(np.mean(u) / np.mean(b)),
                "E": float(np.mean(E)) if E else None,
                "nu": float(np.mean(nu)) if nu else None,
                "statuses": statuses}
         bad = sorted({st for st in statuses if st != "ok"})
         if bad:
-            notes.append(f"evaluation {len(history) + 1} (c/sigma_t {q:.4g}): lab status "
-                         f"{', '.join(bad)}")
-        history.append(rec)
-        if progress is not None:
-            progress(rec)
+            self.notes.append(f"evaluation {len(self.history) + 1} (c/sigma_t {q:.4g}): lab "
+                              f"status {', '.join(bad)}")
+        self.history.append(rec)
+        if self.progress is not None:
+            self.progress(rec)
         # the next evaluation at the scale this one asks for (the ratio does not depend
         # on it)
-        state["scale"] = s * math.sqrt(ucs_t * bts_t / (np.mean(u) * np.mean(b)))
+        self.scale = s * math.sqrt(self.ucs_t * self.bts_t / (np.mean(u) * np.mean(b)))
         return rec
 
-    def met(rec) -> bool:
-        return max(abs(rec["ucs"]["error"]), abs(rec["tensile"]["error"])) <= tolerance
+    def met(self, rec) -> bool:
+        """Both strengths within the tolerance."""
+        return max(abs(rec["ucs"]["error"]), abs(rec["tensile"]["error"])) <= self.tolerance
 
-    def f(x: float) -> float:
+    def f(self, x: float) -> float:
+        """``log(UCS/BTS / target)`` at ``q = exp(x)`` (cached); raises ``_Done`` when the
+        targets or the ratio are met."""
         q = float(math.exp(x))
         key = round(x, 12)
-        if key not in cache:
-            cache[key] = evaluate(q)
-        rec = cache[key]
-        if met(rec):
+        if key not in self.cache:
+            self.cache[key] = self.evaluate(q)
+        rec = self.cache[key]
+        if self.met(rec):
             raise _Done
-        g = math.log(rec["ucs_over_bts"] / r_t)
+        g = math.log(rec["ucs_over_bts"] / self.r_t)
         # matched ratio: one scaling finishes (each strength then within |g| / 2)
-        if abs(g) <= 2 * math.log1p(tolerance) * 0.8:
+        if abs(g) <= 2 * math.log1p(self.tolerance) * 0.8:
             raise _Done
         return g
 
-    from scipy.optimize import brentq, minimize_scalar
+    def gap(self, x: float) -> float:
+        return math.log(self.cache[round(x, 12)]["ucs_over_bts"] / self.r_t)
 
-    xs = (math.log(lo_q), math.log(hi_q))
-    x0 = math.log(q0)
-
-    def gap(x: float) -> float:
-        return math.log(cache[round(x, 12)]["ucs_over_bts"] / r_t)
-
-    def bracket() -> tuple[float, float] | None:
-        # two neighbouring ratios evaluated on either side of the target
-        pts = sorted(cache)
+    def bracket(self) -> tuple[float, float] | None:
+        """Two neighbouring ratios evaluated on either side of the target."""
+        pts = sorted(self.cache)
         for a, b in zip(pts[:-1], pts[1:], strict=True):
-            if gap(a) * gap(b) < 0:
+            if self.gap(a) * self.gap(b) < 0:
                 return a, b
         return None
 
-    searched = False   # the whole interval looked at (both bounds, and an interior extreme)
-    try:
-        g0 = f(x0)
-        x1 = float(np.clip(x0 - g0 / FIRST_SLOPE, *xs))
-        if x1 == x0:
-            x1 = xs[1] if g0 < 0 else xs[0]
-        if x1 != x0:
-            f(x1)
-        if bracket() is None:
-            # toward the bound in the direction of the target, then the other bound
-            for xb in ((xs[1], xs[0]) if x1 > x0 else (xs[0], xs[1])):
-                f(xb)
-                if bracket() is not None:
-                    break
-        if bracket() is None:
-            # the ratio may peak (or dip) inside the interval: look for its extreme
-            sign = 1.0 if g0 < 0 else -1.0
-            left = max_evaluations - len(history)
-            if left > 0:
-                minimize_scalar(lambda x: -sign * f(x), bounds=xs, method="bounded",
-                                options={"xatol": 0.1, "maxiter": left})
-            searched = True
-        ab = bracket()
-        if ab is not None:
-            brentq(f, *ab, xtol=0.01, maxiter=max_evaluations)
-    except _Done:
-        pass
-    except (_Budget, RuntimeError):
-        searched = searched or (round(xs[0], 12) in cache and round(xs[1], 12) in cache)
-    refused = (bracket() is None and searched and not any(met(r) for r in history)
-               and not any(abs(math.log(r["ucs_over_bts"] / r_t)) <= math.log1p(tolerance)
-                           for r in history))
+    def find_ratio(self, x0: float) -> bool:
+        """Root-find the ratio from ``log q0``: a first step at :data:`FIRST_SLOPE`, the
+        bounds, an interior extreme, then ``brentq``.  Returns True when the target ratio
+        is beyond the interval (refused)."""
+        from scipy.optimize import brentq, minimize_scalar
 
-    # the ratio matched but not yet both strengths: scale.  UCS BTS grows as the square
-    # of the common factor; two runs at the ratio measure that exponent (a small
-    # specimen's peak is sensitive to its crack path), kept within [1, 4]
-    goal = math.log(ucs_t * bts_t)
+        xs = (math.log(self.bounds[0]), math.log(self.bounds[1]))
+        searched = False   # the whole interval looked at (both bounds, an interior extreme)
+        try:
+            g0 = self.f(x0)
+            x1 = float(np.clip(x0 - g0 / FIRST_SLOPE, *xs))
+            if x1 == x0:
+                x1 = xs[1] if g0 < 0 else xs[0]
+            if x1 != x0:
+                self.f(x1)
+            if self.bracket() is None:
+                # toward the bound in the direction of the target, then the other bound
+                for xb in ((xs[1], xs[0]) if x1 > x0 else (xs[0], xs[1])):
+                    self.f(xb)
+                    if self.bracket() is not None:
+                        break
+            if self.bracket() is None:
+                # the ratio may peak (or dip) inside the interval: look for its extreme
+                sign = 1.0 if g0 < 0 else -1.0
+                left = self.max_evaluations - len(self.history)
+                if left > 0:
+                    minimize_scalar(lambda x: -sign * self.f(x), bounds=xs, method="bounded",
+                                    options={"xatol": 0.1, "maxiter": left})
+                searched = True
+            ab = self.bracket()
+            if ab is not None:
+                brentq(self.f, *ab, xtol=0.01, maxiter=self.max_evaluations)
+        except _Done:
+            pass
+        except (_Budget, RuntimeError):
+            searched = searched or (round(xs[0], 12) in self.cache
+                                    and round(xs[1], 12) in self.cache)
+        tol = math.log1p(self.tolerance)
+        return (self.bracket() is None and searched
+                and not any(self.met(r) for r in self.history)
+                and not any(abs(math.log(r["ucs_over_bts"] / self.r_t)) <= tol
+                            for r in self.history))
 
-    def lp(r):
-        return math.log(r["ucs"]["mean"] * r["tensile"]["mean"])
+    def match_strengths(self) -> None:
+        """The ratio matched but not yet both strengths: scale.  UCS BTS grows as the
+        square of the common factor; two runs at the ratio measure that exponent (a small
+        specimen's peak is sensitive to its crack path), kept within [1, 4]."""
+        goal = math.log(self.ucs_t * self.bts_t)
 
-    try:
-        while not refused and history and not any(met(r) for r in history):
-            q = min(history, key=lambda r: abs(math.log(r["ucs_over_bts"] / r_t)))[
-                "ratio_c_t"]
-            same = sorted((r for r in history if r["ratio_c_t"] == q),
-                          key=lambda r: abs(lp(r) - goal))
-            slope = 2.0
-            if len(same) >= 2 and same[0]["sigma_t"] != same[1]["sigma_t"]:
-                slope = float(np.clip((lp(same[0]) - lp(same[1]))
-                                      / math.log(same[0]["sigma_t"] / same[1]["sigma_t"]),
-                                      1.0, 4.0))
-            s_new = same[0]["sigma_t"] * math.exp((goal - lp(same[0])) / slope)
-            if any(abs(r["sigma_t"] / s_new - 1) < 1e-3 for r in same):
-                break  # this very point was already run
-            state["scale"] = s_new
-            evaluate(q)
-    except _Budget:
-        pass
+        def lp(r):
+            return math.log(r["ucs"]["mean"] * r["tensile"]["mean"])
 
-    ratios = [r["ucs_over_bts"] for r in history]
-    reachable = (float(min(ratios)), float(max(ratios)))
-    if refused:
+        try:
+            while self.history and not any(self.met(r) for r in self.history):
+                q = min(self.history,
+                        key=lambda r: abs(math.log(r["ucs_over_bts"] / self.r_t)))["ratio_c_t"]
+                same = sorted((r for r in self.history if r["ratio_c_t"] == q),
+                              key=lambda r: abs(lp(r) - goal))
+                slope = 2.0
+                if len(same) >= 2 and same[0]["sigma_t"] != same[1]["sigma_t"]:
+                    slope = float(np.clip((lp(same[0]) - lp(same[1]))
+                                          / math.log(same[0]["sigma_t"] / same[1]["sigma_t"]),
+                                          1.0, 4.0))
+                s_new = same[0]["sigma_t"] * math.exp((goal - lp(same[0])) / slope)
+                if any(abs(r["sigma_t"] / s_new - 1) < 1e-3 for r in same):
+                    break  # this very point was already run
+                self.scale = s_new
+                self.evaluate(q)
+        except _Budget:
+            pass
+
+    def reachable(self) -> tuple[float, float]:
+        ratios = [r["ucs_over_bts"] for r in self.history]
+        return float(min(ratios)), float(max(ratios))
+
+    def refusal(self, spec, mat_name: str) -> ModelError:
+        """The error of a target ratio beyond reach, with the reachable range and a hint."""
+        law, rng = spec.law, float(spec.range)
+        reachable, r_t = self.reachable(), self.r_t
+        lo_q, hi_q = self.bounds
         pts = ", ".join(f"{r['ucs_over_bts']:.3g} at c/sigma_t = {r['ratio_c_t']:.3g}"
-                        for r in sorted(history, key=lambda r: r["ratio_c_t"]))
+                        for r in sorted(self.history, key=lambda r: r["ratio_c_t"]))
         where = (f"bonds.law: {law}, bonds.range: {rng:g}"
                  + (f", bonds.friction_angle: {spec.friction_angle:g}"
                     if law == "mohr_coulomb" else ""))
@@ -416,39 +470,36 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
             hint = "a lower ratio needs a smaller bonds.range or the contact law"
         err = ModelError(
             f"materials.{mat_name}.strength: the target UCS/BTS = {r_t:.3g} "
-            f"({ucs_t:.4g} / {bts_t:.4g} Pa) is beyond what subdomain {subdomain!r} "
+            f"({self.ucs_t:.4g} / {self.bts_t:.4g} Pa) is beyond what subdomain "
+            f"{self.subdomain!r} "
             f"reaches with {where}: UCS/BTS from {reachable[0]:.3g} to "
             f"{reachable[1]:.3g} over c/sigma_t in [{lo_q:g}, {hi_q:g}] ({pts}; width "
-            f"{width:g} diameters, seeds {list(seeds)}); {hint}")
-        err.history, err.reachable = history, reachable
-        raise err
+            f"{self.width:g} diameters, seeds {list(self.seeds)}); {hint}")
+        err.history, err.reachable = self.history, reachable
+        return err
 
-    best = min(history, key=lambda r: max(abs(r["ucs"]["error"]),
-                                          abs(r["tensile"]["error"])))
-    s_best, c_best = best["sigma_t"], best["c"]
-    bonds = {"law": law, "range": rng, "tensile_strength": float(f"{s_best:.4g}"),
-             "shear_strength": float(f"{c_best:.4g}")}
-    if law == "mohr_coulomb":
-        bonds["friction_angle"] = float(spec.friction_angle)
-    if not met(best):
-        notes.append(f"not converged within {max_evaluations} evaluations: the best is "
-                     f"{100 * best['ucs']['error']:+.1f}% (UCS), "
-                     f"{100 * best['tensile']['error']:+.1f}% (BTS)")
-    result = StrengthCalibration(
-        subdomain=subdomain, material=mat_name, law=law, range=rng,
-        target={"ucs": ucs_t, "tensile": bts_t, "ratio": r_t,
-                "friction_angle": None if block is None else block.friction_angle},
-        achieved={"ucs": best["ucs"], "tensile": best["tensile"],
-                  "ratio": best["ucs_over_bts"], "E": best["E"], "nu": best["nu"]},
-        tensile_strength=s_best, shear_strength=c_best, ratio=best["ratio_c_t"],
-        converged=met(best), evaluations=len(history), lab_runs=runs[0],
-        seconds=_time.perf_counter() - t_start, reachable=reachable,
-        tolerance=float(tolerance), seeds=seeds, width=float(width), history=history,
-        bonds=bonds, notes=notes)
-    if out is not None:
-        folder = Path(out)
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / "calibration.json"
-        path.write_text(json.dumps(result.to_dict(), indent=2) + "\n")
-        result.files = [path]
-    return result
+    def result(self, spec, mat_name: str, block, t_start: float) -> StrengthCalibration:
+        """The best evaluation as a :class:`StrengthCalibration`."""
+        law, rng = spec.law, float(spec.range)
+        best = min(self.history, key=lambda r: max(abs(r["ucs"]["error"]),
+                                                   abs(r["tensile"]["error"])))
+        s_best, c_best = best["sigma_t"], best["c"]
+        bonds = {"law": law, "range": rng, "tensile_strength": float(f"{s_best:.4g}"),
+                 "shear_strength": float(f"{c_best:.4g}")}
+        if law == "mohr_coulomb":
+            bonds["friction_angle"] = float(spec.friction_angle)
+        if not self.met(best):
+            self.notes.append(f"not converged within {self.max_evaluations} evaluations: the "
+                              f"best is {100 * best['ucs']['error']:+.1f}% (UCS), "
+                              f"{100 * best['tensile']['error']:+.1f}% (BTS)")
+        return StrengthCalibration(
+            subdomain=self.subdomain, material=mat_name, law=law, range=rng,
+            target={"ucs": self.ucs_t, "tensile": self.bts_t, "ratio": self.r_t,
+                    "friction_angle": None if block is None else block.friction_angle},
+            achieved={"ucs": best["ucs"], "tensile": best["tensile"],
+                      "ratio": best["ucs_over_bts"], "E": best["E"], "nu": best["nu"]},
+            tensile_strength=s_best, shear_strength=c_best, ratio=best["ratio_c_t"],
+            converged=self.met(best), evaluations=len(self.history), lab_runs=self.runs,
+            seconds=_time.perf_counter() - t_start, reachable=self.reachable(),
+            tolerance=float(self.tolerance), seeds=self.seeds, width=float(self.width),
+            history=self.history, bonds=bonds, notes=self.notes)
