@@ -229,17 +229,7 @@ def _run(test, m, subdomain, out, width, confinement, seed, velocity, transits,
     d = sim.discs
     t = float(d.thickness)
     E2, _ = _in_plane(m, s.spec.material)
-    if test == "brazilian":
-        platens = WallPlatens(sim)
-        sim = platens.sim
-        length = platens.diameter
-        area = np.pi * 0.25 * length**2
-    else:
-        e = s.edges
-        platens = LayerPlatens(sim, e["top"], e["base"], e["left"], e["right"],
-                               s.area_per_particle)
-        length = spec.height
-        area = spec.width * spec.height
+    platens, sim, length, area = _platens(test, spec)
     rho_b = float(d.mass.sum()) / (area * t)
     c = float(np.sqrt(E2 / rho_b))
     transit = length / c
@@ -257,13 +247,7 @@ def _run(test, m, subdomain, out, width, confinement, seed, velocity, transits,
     # ----------------------------------------------------------------- confinement
     stress0 = 0.0
     if test == "biaxial" and p_conf > 0:
-        n_ramp = 20 * transit
-        ramp_and_hold(sim, n_ramp, 2 * n_ramp, interval=max(interval, 100))
-        d.v[:] = 0.0
-        d.omega[:] = 0.0
-        sim.step(1, load=1.0)
-        notes.append(f"confinement {p_conf:g} Pa ramped over {n_ramp:.3g} s and held as "
-                     f"long; the strains count from the start of the axial loading")
+        notes.append(_confine(sim, p_conf, transit, interval))
     platens.reset()
     c0 = sim.bonds.counts()
     broken0 = c0["broken_tension"] + c0["broken_shear"]
@@ -275,6 +259,62 @@ def _run(test, m, subdomain, out, width, confinement, seed, velocity, transits,
         stress0 = 0.5 * (f0[0] + f0[1]) / (spec.width * t)
 
     # ----------------------------------------------------------------- loading
+    rows, peak_row, reason = _load(test, sim, platens, spec, sign, v, length, t, stress0,
+                                   broken0, strain_limit, interval, post_peak, progress)
+    sim.hold()
+
+    import pandas as pd
+
+    curve = pd.DataFrame(rows, columns=list(COLUMNS))
+    for col in ("step", "broken_tension", "broken_shear", "broken"):
+        curve[col] = curve[col].astype(np.int64)
+    summary = _summarise(test, m, spec, curve, peak_row, reason, sign, stress0, p_conf,
+                         length, t, v, transit, eps_ref, strain_limit, agreement, interval,
+                         post_peak, broken0)
+    summary["specimen"]["time_step"] = float(sim.dt)
+    summary["notes"] = notes
+    status, message = summary["status"], summary["message"]
+    summary["seconds"] = _time.perf_counter() - t_start
+    result = LabResult(test, status, message, summary, curve, spec)
+    if test == "brazilian":
+        result.specimen.setup.sim = sim  # the simulation with the walls
+    if out is not None:
+        from bemdem.laboratory.report import write_lab
+
+        result.files = write_lab(Path(out), result)
+    return result
+
+
+def _platens(test: str, spec):
+    """The platens of a test (walls for the Brazilian disc, the end layers otherwise), the
+    simulation they drive, the loaded length (m) and the specimen's area (m^2)."""
+    s = spec.setup
+    if test == "brazilian":
+        platens = WallPlatens(s.sim)
+        return platens, platens.sim, platens.diameter, np.pi * 0.25 * platens.diameter**2
+    e = s.edges
+    platens = LayerPlatens(s.sim, e["top"], e["base"], e["left"], e["right"],
+                           s.area_per_particle)
+    return platens, s.sim, spec.height, spec.width * spec.height
+
+
+def _confine(sim, p_conf: float, transit: float, interval: int) -> str:
+    """Ramp the biaxial test's confinement (its pressure conditions) over 20 transit
+    times, hold it as long, and start the axial loading from rest; returns the note."""
+    n_ramp = 20 * transit
+    ramp_and_hold(sim, n_ramp, 2 * n_ramp, interval=max(interval, 100))
+    sim.discs.v[:] = 0.0
+    sim.discs.omega[:] = 0.0
+    sim.step(1, load=1.0)
+    return (f"confinement {p_conf:g} Pa ramped over {n_ramp:.3g} s and held as long; the "
+            "strains count from the start of the axial loading")
+
+
+def _load(test, sim, platens, spec, sign, v, length, t, stress0, broken0, strain_limit,
+          interval, post_peak, progress):
+    """Drive the platens, recording every ``interval`` steps, until the load falls below
+    ``post_peak`` of its peak with bonds broken, or the strain limit.  Returns the rows
+    (:data:`COLUMNS`), the peak's row and the reason it stopped."""
     rows: list[tuple] = []
     peak_mag, peak_row = -np.inf, 0
     reason = "strain_limit"
@@ -306,28 +346,8 @@ def _run(test, m, subdomain, out, width, confinement, seed, velocity, transits,
             break
         if abs(ea) >= strain_limit * (1 - 1e-9):
             break
-    sim.hold()
+    return rows, peak_row, reason
 
-    import pandas as pd
-
-    curve = pd.DataFrame(rows, columns=list(COLUMNS))
-    for col in ("step", "broken_tension", "broken_shear", "broken"):
-        curve[col] = curve[col].astype(np.int64)
-    summary = _summarise(test, m, spec, curve, peak_row, reason, sign, stress0, p_conf,
-                         length, t, v, transit, eps_ref, strain_limit, agreement, interval,
-                         post_peak, broken0)
-    summary["specimen"]["time_step"] = float(sim.dt)
-    summary["notes"] = notes
-    status, message = summary["status"], summary["message"]
-    summary["seconds"] = _time.perf_counter() - t_start
-    result = LabResult(test, status, message, summary, curve, spec)
-    if test == "brazilian":
-        result.specimen.setup.sim = sim  # the simulation with the walls
-    if out is not None:
-        from bemdem.laboratory.report import write_lab
-
-        result.files = write_lab(Path(out), result)
-    return result
 
 
 def _summarise(test, model, spec, curve, peak, reason, sign, stress0, p_conf, length, t,
