@@ -10,7 +10,7 @@ import numpy as np
 from bemdem.dem.bonds import BOND_STATES
 from bemdem.dem.simulation import Simulation
 
-__all__ = ["write_particles_vtk", "write_bonds_vtk", "plot_damage"]
+__all__ = ["write_particles_vtk", "write_bonds_vtk", "bond_normal_forces", "plot_damage"]
 
 
 def _xyz(p):
@@ -78,6 +78,15 @@ def write_particles_vtk(path: Path, sim: Simulation, *, area: float | np.ndarray
     return Path(path)
 
 
+def bond_normal_forces(sim: Simulation) -> np.ndarray:
+    """Normal force of each bond [b], N, tension positive: the force on its first disc
+    projected on the unit vector from the first disc to the second."""
+    b, x = sim.bonds, sim.discs.positions
+    nrm = x[b.j] - x[b.i]
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1), 1e-300)[:, None]
+    return np.sum(sim.bond_forces * nrm, axis=1)
+
+
 def write_bonds_vtk(path: Path, sim: Simulation) -> Path:
     """The bond network as VTK lines between the disc centres (cell data).
 
@@ -97,9 +106,7 @@ def write_bonds_vtk(path: Path, sim: Simulation) -> Path:
     """
     d, b = sim.discs, sim.bonds
     x = d.positions
-    nrm = x[b.j] - x[b.i]
-    nrm /= np.maximum(np.linalg.norm(nrm, axis=1), 1e-300)[:, None]
-    fn = np.sum(sim.bond_forces * nrm, axis=1)
+    fn = bond_normal_forces(sim)
     tb = np.asarray(b.t_break, float)
     tb = np.where(np.isfinite(tb) & (np.asarray(b.state) != 0), tb, -1.0)
     m = meshio.Mesh(

@@ -4,7 +4,7 @@ Every generator returns a :class:`Packing` whose discs lie wholly inside a
 :class:`Region2D` (centre at distance >= radius from every boundary curve) and do not
 overlap.  Everything is deterministic; the random packing draws its radii from
 ``np.random.default_rng(seed)``.  The heavy work is done by numba kernels on plain arrays
-(:mod:`bemdem.dem._packing_kernels`) or by vectorised numpy, never by a Python loop over
+(the private module ``dem/_packing_kernels.py``) or by vectorised numpy, never by a Python loop over
 particles.
 
 Bonds between discs are made from :func:`contact_pairs` (pairs with a gap below a
@@ -492,7 +492,7 @@ def _boundary_cells(region: Region2D, x0, y0, h, nx, ny, rq):
 
     ``(seg, circ, eprev, enext, start, edges, cin, rq)``; ``cin[c]`` tells whether the
     centre of cell c is inside (exact test), ``start``/``edges`` list the edges within
-    ``rq`` of each cell (see :func:`bemdem.dem._packing_kernels.build_local`).
+    ``rq`` of each cell (see ``build_local`` in ``dem/_packing_kernels.py``).
     """
     seg, circ = region.boundary_arrays()
     if region.circle is not None:

@@ -62,7 +62,7 @@ def _affine(positions, i, j, kn, kt, strain):
 def affine_bond_forces(positions, i, j, kn, kt, strain) -> np.ndarray:
     """Force [b, 2] each bond ``(i, j)`` exerts on its first particle under the affine
     strain ``(eps_xx, eps_yy, gamma_xy)``: ``f_n n + f_t t`` (tension positive, as in
-    :mod:`bemdem.dem._kernels`)."""
+    the DEM's bond kernel, ``dem/_kernels.py``)."""
     fn, ft, n, t, _, _ = _affine(np.asarray(positions, float), i, j, np.asarray(kn, float),
                                  np.asarray(kt, float), strain)
     return fn[:, None] * n + ft[:, None] * t

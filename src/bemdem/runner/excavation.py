@@ -33,6 +33,13 @@ from bemdem.runner.state import STATE_DIR, load_state, save_state
 __all__ = ["run_excavation", "StageRecorder"]
 
 
+def _grc_row(rec: dict) -> dict:
+    """A stage's row of the ground reaction curve: its support and the wall's radial
+    displacement at the named points."""
+    return {"stage": rec["stage"], "support": rec["support"],
+            **{p: rec["wall"][p] for p in POINTS}}
+
+
 class StageRecorder:
     """Completes each stage's record and writes its outputs (the ``on_stage`` of
     :func:`~bemdem.runner.staged.run_stages`)."""
@@ -51,8 +58,7 @@ class StageRecorder:
     def resumed(self, records: list[dict]) -> None:
         """Take the records of stages done before a resume."""
         for rec in records:
-            self.grc.append({"stage": rec["stage"], "support": rec["support"],
-                             **{p: rec["wall"][p] for p in POINTS}})
+            self.grc.append(_grc_row(rec))
         if records:
             b = records[-1]["bonds"]
             self.broken = [b["broken_tension"], b["broken_shear"]]
@@ -64,8 +70,7 @@ class StageRecorder:
         rec["new_broken"] = {"tension": counts["broken_tension"] - self.broken[0],
                              "shear": counts["broken_shear"] - self.broken[1]}
         self.broken = [counts["broken_tension"], counts["broken_shear"]]
-        self.grc.append({"stage": k, "support": rec["support"],
-                         **{p: rec["wall"][p] for p in POINTS}})
+        self.grc.append(_grc_row(rec))
         self._write_parts(k)
         self._probe(k)
         n = len(setup.excavation.stages)

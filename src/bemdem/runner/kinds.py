@@ -24,11 +24,11 @@ __all__ = ["BEM", "DEM", "DEM_FEM", "KINDS", "kind_of"]
 
 def _bond_arrays(sim) -> dict[str, np.ndarray]:
     """The bond network as :func:`bemdem.dem.output.write_bonds_vtk` writes it."""
-    b, x = sim.bonds, sim.discs.positions
-    nrm = x[b.j] - x[b.i]
-    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    from bemdem.dem.output import bond_normal_forces
+
+    b = sim.bonds
     return {"bonds": np.column_stack([b.i, b.j]), "bond_state": b.state.copy(),
-            "bond_normal_force": np.sum(sim.bond_forces * nrm, axis=1),
+            "bond_normal_force": bond_normal_forces(sim),
             "bond_tangential_force": b.ft.copy()}
 
 
