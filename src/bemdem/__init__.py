@@ -17,8 +17,10 @@ The Python API::
     result.subdomains["rock"]["u"]        # numpy arrays per subdomain
     u, stress = result.evaluate([[3.0, 0.0]])
     ucs = bemdem.lab("ucs", model, "near")   # a virtual laboratory test of a subdomain's rock
+    df = bemdem.sweep("tunnel", vary={"insitu_stress.sxx": [-5e6, -1e7]})  # on Dask
 
-``load_model``, ``Model``, ``run``, ``Result``, ``StopRun``, ``events`` and ``lab`` are loaded on
+``load_model``, ``Model``, ``run``, ``Result``, ``StopRun``, ``events``, ``lab`` and ``sweep`` are
+loaded on
 first use, so that ``import bemdem`` (and the command line's ``--help``) stays quick.
 """
 
@@ -36,7 +38,8 @@ if "NUMBA_THREADING_LAYER" not in _os.environ and "NUMBA_THREADING_LAYER_PRIORIT
 
 __version__ = "0.1.0"
 
-__all__ = ["load_model", "Model", "run", "Result", "StopRun", "events", "lab", "__version__"]
+__all__ = ["load_model", "Model", "run", "Result", "StopRun", "events", "lab", "sweep",
+           "__version__"]
 
 _LAZY = {
     "load_model": ("bemdem.model.load", "load_model"),
@@ -46,6 +49,7 @@ _LAZY = {
     "StopRun": ("bemdem.runner.events", "StopRun"),
     "events": ("bemdem.runner.events", None),
     "lab": ("bemdem.laboratory", "run_lab"),
+    "sweep": ("bemdem.sweep.study", "sweep"),
 }
 
 

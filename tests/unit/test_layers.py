@@ -18,7 +18,7 @@ SRC = Path(__file__).resolve().parents[2] / "src" / "bemdem"
 #: rank of each top-level part of the package: a module imports only parts of lower or
 #: equal rank (methods may use each other: the DEM/FEM is made of the DEM and the FEM)
 RANK = {
-    "cli": 7, "__init__": 6, "runner": 5, "laboratory": 5, "model": 4, "output": 4,
+    "cli": 7, "__init__": 6, "runner": 5, "laboratory": 5, "sweep": 5, "model": 4, "output": 4,
     "demfem": 3, "bem": 3, "dem": 3, "fem": 3,
     "coupling": 2, "analytic": 2, "output.vtk": 2, "output.tables": 2,
     "elastic": 1, "errors": 1,
