@@ -1,5 +1,6 @@
-"""Command line: ``bemdem run | check | calibrate | examples | show | lab``, a thin wrapper of
-the Python API (:func:`bemdem.run`, :func:`bemdem.load_model`).
+"""Command line: ``bemdem run | check | calibrate | examples | show | lab | sweep``, a thin
+wrapper of the Python API (:func:`bemdem.run`, :func:`bemdem.load_model`,
+:func:`bemdem.sweep`).
 
 Errors that are the user's (:class:`bemdem.errors.BemdemError`) are printed in red on
 stderr without a traceback and exit with code 2; anything else is an internal error
@@ -495,6 +496,78 @@ def lab(
         raise typer.Exit(EXIT_FAILED)
     if res.status == "no_peak" and not quiet:
         out.print(Text(res.message, style="yellow"), soft_wrap=True)
+
+
+@app.command()
+@_guarded
+def sweep(
+    model: Annotated[str | None, typer.Argument(
+        metavar="[MODEL]", help="Model YAML file or built-in example name (not with "
+        "--resume).", show_default=False)] = None,
+    vary: Annotated[list[str] | None, typer.Option(
+        "--vary", metavar="KEY=[V1, V2, ...]",
+        help="Vary a value over a list, e.g. --vary insitu_stress.sxx=[-5e6,-1e7] "
+        "(repeatable: the cases are the product of the lists).", show_default=False)] = None,
+    zip_: Annotated[bool, typer.Option(
+        "--zip", help="Take the --vary lists side by side (same lengths) instead of their "
+        "product.")] = False,
+    seeds: Annotated[int | None, typer.Option(
+        "--seeds", metavar="N", help="Repeat every case with N seeds of the model's random "
+        "packings (offsets 0..N-1 added to their seeds).", show_default=False)] = None,
+    set_: SetOpt = None,
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", metavar="DIR",
+        help="The sweep's folder (default: ./bemdem-out/<model name>-sweep).",
+        show_default=False)] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", metavar="ADDRESS", help="Run on an existing Dask cluster "
+        "(tcp://HOST:PORT) instead of an embedded one.", show_default=False)] = None,
+    workers: Annotated[int | None, typer.Option(
+        "--workers", metavar="N", help="Worker processes of the embedded cluster (default: "
+        "one per core).", show_default=False)] = None,
+    resume: Annotated[Path | None, typer.Option(
+        "--resume", metavar="DIR", help="Continue the sweep in DIR: run only its cases not "
+        "finished.", show_default=False)] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")] = False,
+) -> None:
+    """Run a parameter study or an ensemble on Dask: DIR/cases/<id>/, sweep.csv, sweep.png.
+
+    Exits with code 1 when a case failed or was lost, 3 when one did not converge."""
+    from bemdem.errors import ModelError
+    from bemdem.sweep.cases import parse_vary
+    from bemdem.sweep.study import sweep as run_sweep
+
+    if resume is not None:
+        if out_dir is not None and Path(out_dir) != Path(resume):
+            raise ModelError("--resume DIR writes into DIR; leave out --out or give the same")
+        target = Path(resume)
+    elif out_dir is not None:
+        target = Path(out_dir)
+    else:
+        from bemdem.model.load import load_model
+
+        target = Path("bemdem-out") / f"{load_model(model, set_ or ()).name}-sweep"
+    try:
+        df = run_sweep(model, parse_vary(vary or ()), seeds, zip=zip_, overrides=set_ or (),
+                       out=target, scheduler=scheduler, workers=workers,
+                       resume=resume is not None, quiet=quiet)
+    except KeyboardInterrupt:
+        _error(f"interrupted (Ctrl-C): the finished cases are kept in {target}; continue "
+               f"with: bemdem sweep --resume {target}")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    counts = df["status"].value_counts()
+    if not quiet:
+        text = ", ".join(f"{n} {status}" for status, n in counts.items())
+        out.print(Text(f"{len(df)} cases: {text}; table in {target / 'sweep.csv'}, figure "
+                       f"{target / 'sweep.png'}"), soft_wrap=True)
+    bad = df[df["status"].isin(["failed", "lost"])]
+    for row in bad.itertuples(index=False):
+        _error(f"case {row.index} ({row.case}) {row.status}: {row.message}")
+    if len(bad):
+        raise typer.Exit(EXIT_FAILED)
+    if counts.get("not_converged", 0):
+        _error(f"{counts['not_converged']} case(s) did not converge; see the message column")
+        raise typer.Exit(EXIT_NOT_CONVERGED)
 
 
 def main() -> None:

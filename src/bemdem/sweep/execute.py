@@ -127,7 +127,7 @@ def _dashboard_served() -> bool:
 
 @contextlib.contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None, client=None,
-            threads: int = 1) -> Iterator[Connection]:
+            threads: int = 1, timeout: float = CONNECT_TIMEOUT) -> Iterator[Connection]:
     """A client for the sweep, closed afterwards unless it was given.
 
     Parameters
@@ -138,12 +138,13 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
     client : a :class:`distributed.Client` to use as it is (neither closed nor changed
         but for the worker plugin)
     threads : numba threads per case
+    timeout : seconds to reach ``scheduler``
 
     Raises
     ------
     ModelError
-        An address that is not one, or a scheduler not reached within
-        :data:`CONNECT_TIMEOUT` seconds; ``workers`` below 1 or with ``scheduler``.
+        An address that is not one, or a scheduler not reached within ``timeout``;
+        ``workers`` below 1 or with ``scheduler``.
     """
     from distributed import Client
 
@@ -155,10 +156,10 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
             raise ModelError("--workers sizes the embedded cluster; an existing one "
                              "(--scheduler) has the workers it has")
         try:
-            c = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            c = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise ModelError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there "
-                             f"within {CONNECT_TIMEOUT:g} s ({type(exc).__name__}: {exc}); "
+                             f"within {timeout:g} s ({type(exc).__name__}: {exc}); "
                              "check the address (tcp://HOST:PORT) and that the scheduler "
                              "runs") from None
         try:

@@ -134,51 +134,53 @@ def sweep(model: str | Path | Mapping | Any = None, vary: Mapping[str, Sequence]
             _claim(folder)
     display = SweepDisplay(len(cases), quiet)
     rows: dict[str, dict] = {}
-    if folder is not None:
-        (folder / CASES).mkdir(parents=True, exist_ok=True)
-        if not resume:
-            (folder / SPEC).write_text(json.dumps(_spec(data, dict(vary or {}), seeds, zip,
-                                                        cases), indent=1))
+    if folder is not None and resume:
         for case in cases:
-            row = stored_row(folder / CASES / case.id) if resume else None
+            row = stored_row(folder / CASES / case.id)
             if row is not None:
                 rows[case.id] = row
     todo = [c for c in cases if c.id not in rows]
     if resume:
         display.say(f"{folder}: {len(cases) - len(todo)} of {len(cases)} cases finished, "
                     f"{len(todo)} to run")
-    try:
-        if todo:
-            _execute(todo, rows, folder, client, scheduler, workers, threads, display)
-    except KeyboardInterrupt:
-        for case in todo:
-            rows.setdefault(case.id, {"status": "interrupted",
-                                      "message": "the sweep was interrupted"})
-        _write(folder, cases, rows, vary, data)
-        raise
+    if not todo:
+        return _write(folder, cases, rows, vary, data)
+    with connect(scheduler, workers, client, threads) as conn:
+        if folder is not None:
+            (folder / CASES).mkdir(parents=True, exist_ok=True)
+            if not resume:
+                (folder / SPEC).write_text(json.dumps(_spec(data, dict(vary or {}), seeds, zip,
+                                                            cases), indent=1))
+        try:
+            _execute(conn, todo, rows, folder, threads, display)
+        except KeyboardInterrupt:
+            for case in todo:
+                rows.setdefault(case.id, {"status": "interrupted",
+                                          "message": "the sweep was interrupted"})
+            _write(folder, cases, rows, vary, data)
+            raise
     return _write(folder, cases, rows, vary, data)
 
 
-def _execute(todo: list[Case], rows: dict, folder: Path | None, client, scheduler,
-             workers, threads: int, display: SweepDisplay) -> None:
-    with connect(scheduler, workers, client, threads) as conn:
-        display.say(f"sweep of {len(todo)} case{'s' if len(todo) != 1 else ''} on "
-                    f"{conn.where} ({conn.workers} workers, {conn.threads} threads)")
-        if conn.dashboard:
-            display.say(f"dashboard: {conn.dashboard}" + (
-                "" if conn.served else " (not served: install bokeh to see it)"))
-        ex = Execution(conn.client, threads)
-        try:
-            for case in todo:
-                ex.submit(case.id, case.model,
-                          None if folder is None else str(folder / CASES / case.id))
-            with display:
-                for case_id, row in ex.results(on_tick=lambda: display.tick(ex.running())):
-                    rows[case_id] = row
-                    display.done(row.get("status"), ex.running())
-        except BaseException:
-            ex.cancel()
-            raise
+def _execute(conn, todo: list[Case], rows: dict, folder: Path | None, threads: int,
+             display: SweepDisplay) -> None:
+    display.say(f"sweep of {len(todo)} case{'s' if len(todo) != 1 else ''} on "
+                f"{conn.where} ({conn.workers} workers, {conn.threads} threads)")
+    if conn.dashboard:
+        display.say(f"dashboard: {conn.dashboard}" + (
+            "" if conn.served else " (not served: install bokeh to see it)"))
+    ex = Execution(conn.client, threads)
+    try:
+        for case in todo:
+            ex.submit(case.id, case.model,
+                      None if folder is None else str(folder / CASES / case.id))
+        with display:
+            for case_id, row in ex.results(on_tick=lambda: display.tick(ex.running())):
+                rows[case_id] = row
+                display.done(row.get("status"), ex.running())
+    except BaseException:
+        ex.cancel()
+        raise
 
 
 def _write(folder: Path | None, cases: list[Case], rows: dict, vary, data: dict
