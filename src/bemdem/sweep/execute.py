@@ -2,8 +2,9 @@
 runs one case, submission, and the results as they come.
 
 The embedded cluster is a :class:`distributed.LocalCluster` of worker processes, one per
-core with one thread each; a worker dying mid-case lets the scheduler give the case to
-another worker once (``allowed-failures`` 1), then the case is lost.  Every worker
+core with one thread each, each holding one case at a time (``worker-saturation`` 1); a
+worker dying mid-case lets the scheduler give the case to another worker once
+(``allowed-failures`` 1), then the case is lost.  Every worker
 imports bemdem once before its first case (:class:`_Prepare`, also on an existing
 cluster) and every case runs numba on ``threads`` threads, so that workers do not fight
 over the cores (distributed's nanny already sets ``OMP_NUM_THREADS=1`` and the BLAS
@@ -173,7 +174,8 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                          "distributed.scheduler.worker-saturation": 1.0}):
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                silence_logs=logging.ERROR)
     try:
