@@ -39,9 +39,8 @@ CONNECT_TIMEOUT = 5.0
 
 
 class _Prepare(WorkerPlugin):
-    """A worker plugin: bemdem (and numba) imported before the first case, numba's
-    threads set.  Importing numba in two threads of a worker at once breaks its import,
-    so it happens here, once."""
+    """A worker plugin: bemdem (and numba) imported when the worker joins, before its
+    first case, and numba's threads set."""
 
     name = "bemdem-sweep-prepare"
 
