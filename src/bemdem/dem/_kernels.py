@@ -139,6 +139,126 @@ def bond_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, c0, ft, state, rn, rt, t
         out_mj[b] = lj * f_t
 
 
+@njit(cache=True, inline="always")
+def _element_offset(e, ne, half):
+    """Centre of element ``e`` of ``ne`` along a face of half-width ``half``."""
+    return -half + (2.0 * e + 1.0) * half / ne
+
+
+@njit(parallel=True, cache=True)
+def flat_joint_forces(x0, u, v, om, r, m, bi, bj, kn, kt, d0, state, rn, rt, tanphi, mu,
+                      damp_n, damp_t, t_now, dt, width, es, eft, rot, out_f, out_mi, out_mj,
+                      t_break, x_break):
+    """Forces and moments of flat-jointed bonds (Potyondy 2012, in 2D).
+
+    Each bond is a face of half-width ``h = width min(r_i, r_j)`` across the contact
+    point, cut into ``N`` elements (``es``, ``eft`` [b, N]) at offsets
+    ``s_e = -h + (2 e + 1) h / N`` along ``t``.  With the relative rotation
+    ``phi = theta_j - theta_i`` since bonding (``rot`` [b], advanced here by
+    ``(omega_j - omega_i) dt``), element e opens by ``g_e = (d - d_0) - s_e phi`` and
+    carries, with ``k_e = k_n / N``::
+
+        intact:  f_e = k_e g_e,            t_e <- t_e + (k_t / N) v_t dt
+        broken:  f_e = k_e min(g_e, 0),    t_e <- clip(t_e + (k_t / N) v_t dt, +-mu |f_e|)
+
+    An intact element breaks in tension when ``f_e > R_n / N``, in shear when
+    ``|t_e| > R_t / N + tan(phi_b) max(-f_e, 0)``.  A broken element keeps its face: it
+    resists closing (and the rotation that closes it) but not opening, so a fully broken
+    joint under compression still carries a moment up to ``|F| h`` (the interlocking of
+    flat faces).  The bond carries ``F = sum f_e`` along ``n``, ``T = sum t_e`` along ``t``
+    and the moment ``M = sum f_e s_e``: on i ``(F n + T t, l_i T - M)``, on j
+    ``(-F n - T t, l_j T + M)``, the work-conjugates of ``E = sum k_e g_e^2 / 2``.  The
+    bond's ``state``, ``t_break`` and ``x_break`` record its first element's break.
+    """
+    nb = bi.shape[0]
+    ne = es.shape[1]
+    for b in prange(nb):
+        i = bi[b]
+        j = bj[b]
+        d, nx, ny, vn, vt, li, lj = _kinematics(x0, u, v, om, r, i, j)
+        tx, ty = -ny, nx
+        rot[b] += (om[j] - om[i]) * dt
+        phi = rot[b]
+        half = width * min(r[i], r[j])
+        delta = d - d0[b]
+        k_e = kn[b] / ne
+        kt_e = kt[b] / ne
+        rn_e = rn[b] / ne
+        rt_e = rt[b] / ne
+        fn = 0.0
+        f_t = 0.0
+        mom = 0.0
+        n_intact = 0
+        for e in range(ne):
+            s = _element_offset(e, ne, half)
+            g = delta - s * phi
+            t_old = eft[b, e]
+            if es[b, e] == INTACT:
+                f = k_e * g
+                t_e = t_old + kt_e * vt * dt
+                if f > rn_e:
+                    es[b, e] = BROKEN_TENSION
+                elif abs(t_e) > rt_e + tanphi[b] * max(-f, 0.0):
+                    es[b, e] = BROKEN_SHEAR
+                if es[b, e] != INTACT:
+                    if state[b] == INTACT:
+                        state[b] = es[b, e]
+                        t_break[b] = t_now
+                        x_break[b, 0] = x0[i, 0] + u[i, 0] + r[i] * nx + s * tx
+                        x_break[b, 1] = x0[i, 1] + u[i, 1] + r[i] * ny + s * ty
+                else:
+                    n_intact += 1
+            if es[b, e] != INTACT:
+                f = min(k_e * g, 0.0)
+                t_e = _frictional(f, t_old, kt_e, vt, dt, mu) if f < 0.0 else 0.0
+            eft[b, e] = t_e
+            fn += f
+            f_t += t_e
+            mom += f * s
+        if damp_n > 0.0 or damp_t > 0.0:
+            meff = m[i] * m[j] / (m[i] + m[j])
+            if n_intact > 0:
+                fn += 2.0 * damp_n * np.sqrt(meff * kn[b]) * vn
+                f_t += 2.0 * damp_t * np.sqrt(meff * kt[b]) * vt
+            elif fn < 0.0:
+                fn, f_t = _dashpot_unbonded(fn, f_t, vn, vt, meff, kn[b], kt[b], damp_n,
+                                            damp_t, mu)
+        out_f[b, 0] = fn * nx + f_t * tx
+        out_f[b, 1] = fn * ny + f_t * ty
+        out_mi[b] = li * f_t - mom
+        out_mj[b] = lj * f_t + mom
+
+
+@njit(cache=True)
+def flat_joint_energy(x0, u, v, om, r, bi, bj, kn, kt, d0, mu, dt, width, es, eft, rot):
+    """Elastic energy of flat-jointed bonds, ``sum_e f_e^2 / (2 k_e) + t_e^2 / (2 k_t,e)``,
+    at the current configuration (the stored element shear forces and ``rot`` advanced by
+    one step of the half-step velocities, as :func:`strain_energy` does)."""
+    e_tot = 0.0
+    ne = es.shape[1]
+    for b in range(bi.shape[0]):
+        i = bi[b]
+        j = bj[b]
+        d, _, _, _, vt, _, _ = _kinematics(x0, u, v, om, r, i, j)
+        phi = rot[b] + (om[j] - om[i]) * dt
+        half = width * min(r[i], r[j])
+        k_e = kn[b] / ne
+        kt_e = kt[b] / ne
+        for e in range(ne):
+            g = d - d0[b] - _element_offset(e, ne, half) * phi
+            if es[b, e] == INTACT:
+                f = k_e * g
+                t_e = eft[b, e] + kt_e * vt * dt
+            else:
+                f = min(k_e * g, 0.0)
+                t_e = _frictional(f, eft[b, e], kt_e, vt, dt, mu) if f < 0.0 else 0.0
+            if k_e > 0.0:
+                e_tot += 0.5 * f * f / k_e
+            if kt_e > 0.0:
+                e_tot += 0.5 * t_e * t_e / kt_e
+    return e_tot
+
+
 @njit(parallel=True, cache=True)
 def pair_forces(x0, u, v, om, r, m, ci, cj, kn, kt, ft, mu, damp_n, damp_t, dt,
                 out_f, out_mi, out_mj):
@@ -437,12 +557,14 @@ def partners(n, ptr, ids, sgn, ci, cj):
 
 # ---------------------------------------------------------------- diagnostics
 @njit(cache=True)
-def critical_step_bound(x0, u, r, m, inertia, bi, bj, kn, kt, state, ci, cj, kn_c, kt_c,
+def critical_step_bound(x0, u, r, m, inertia, bi, bj, kn, kt, kr, state, ci, cj, kn_c, kt_c,
                         kn_w, kt_w, n_walls):
     """Largest eigenvalue bound of ``M^-1 K`` (Gershgorin, symmetric scaling).
 
     Each contact contributes ``k g g^T`` with ``g_n = (-n, n, 0, 0)`` and
-    ``g_t = (-t, t, -r_i, -r_j)`` on (u_i, u_j, theta_i, theta_j); the row sums of
+    ``g_t = (-t, t, -r_i, -r_j)`` on (u_i, u_j, theta_i, theta_j), and a bond with a
+    bending stiffness ``kr`` [b] (N m per radian; 0 for none) ``kr g_r g_r^T`` with
+    ``g_r = (0, 0, -1, 1)``; the row sums of
     ``|D^-1/2 K D^-1/2|`` bound the squared angular frequency, so
     ``dt_crit = 2 / sqrt(max row sum)``.
     """
@@ -467,6 +589,10 @@ def critical_step_bound(x0, u, r, m, inertia, bi, bj, kn, kt, state, ci, cj, kn_
             for a in range(6):
                 pi, pd = dofs[a]
                 rows[pi, pd] += k_n * abs(gn[a]) * an + k_t * abs(gt[a]) * at
+            if p == 0 and kr[b] > 0.0:
+                ar = 1.0 / s[4] + 1.0 / s[5]
+                rows[i, 2] += kr[b] * ar / s[4]
+                rows[j, 2] += kr[b] * ar / s[5]
     lam = 0.0
     for i in range(n):
         if n_walls > 0:

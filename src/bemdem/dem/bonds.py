@@ -9,7 +9,11 @@ and a broken bond is a frictional contact of the same pair:
   ``|f_t| > R_t + tan(phi_b) max(-f_n, 0)`` (cohesion ``c = R_t / A`` and bond friction
   angle ``phi_b``; Scholtès & Donzé 2013, the JCFPM of Yade, after Potyondy & Cundall
   2004's remark that a shear strength independent of the normal force caps the ratio of
-  compressive to tensile strength), with the same tensile cut-off.
+  compressive to tensile strength), with the same tensile cut-off;
+- ``flat_joint`` (Potyondy 2012, in 2D): the bond is a face cut into elements
+  (:class:`FlatJoint`) that carry force and moment, each breaking by the Mohr-Coulomb
+  criterion on its share of the strengths; a broken element keeps resisting closure, so
+  broken faces under compression keep interlocking.
 
 Strengths are given as stresses and become forces on each bond's own section
 ``A = 2 min(r_i, r_j) t`` (:func:`bond_areas`), optionally scattered bond by bond
@@ -24,13 +28,13 @@ import numpy as np
 
 from bemdem.errors import ModelError
 
-__all__ = ["ContactLaw", "Bonds", "BOND_STATES", "BOND_LAWS", "bond_areas",
+__all__ = ["ContactLaw", "Bonds", "FlatJoint", "BOND_STATES", "BOND_LAWS", "bond_areas",
            "strength_factors"]
 
 BOND_STATES = ("intact", "broken_tension", "broken_shear")
 
 #: the bond laws (see the module docstring)
-BOND_LAWS = ("contact", "mohr_coulomb")
+BOND_LAWS = ("contact", "mohr_coulomb", "flat_joint")
 
 
 def bond_areas(radii: np.ndarray, i: np.ndarray, j: np.ndarray, thickness: float
@@ -90,6 +94,59 @@ class ContactLaw:
 
 
 @dataclass
+class FlatJoint:
+    """The elements of flat-jointed bonds (Potyondy 2012; kernel
+    ``flat_joint_forces`` in ``dem/_kernels.py``).
+
+    Attributes
+    ----------
+    width : face half-width over the smaller radius, ``h = width min(r_i, r_j)``
+    state : [b, N] int8 element states (0 intact, 1 broken in tension, 2 in shear)
+    ft : [b, N] element shear forces, N
+    rot : [b] relative rotation ``theta_j - theta_i`` since bonding, rad
+    """
+
+    width: float
+    state: np.ndarray
+    ft: np.ndarray
+    rot: np.ndarray
+
+    @classmethod
+    def intact(cls, n_bonds: int, elements: int, width: float = 1.0) -> FlatJoint:
+        """``elements`` intact elements per bond, no shear and no rotation."""
+        if not (int(elements) == elements and elements >= 1):
+            raise ModelError(f"a flat joint needs at least one element (got {elements})")
+        if not width > 0:
+            raise ModelError(f"flat-joint width must be positive (got {width})")
+        b, e = int(n_bonds), int(elements)
+        return cls(float(width), np.zeros((b, e), np.int8), np.zeros((b, e)), np.zeros(b))
+
+    @property
+    def elements(self) -> int:
+        return self.state.shape[1]
+
+    def half_widths(self, radii, i, j) -> np.ndarray:
+        """Face half-width ``h`` of each bond [b], m."""
+        r = np.asarray(radii, float)
+        return self.width * np.minimum(r[i], r[j])
+
+    def bending_stiffness(self, kn, radii, i, j) -> np.ndarray:
+        """``k_r = (k_n / N) sum_e s_e^2 = k_n h^2 (1 - 1 / N^2) / 3`` [b], N m / rad: the
+        moment per unit relative rotation of a face of N equal elements."""
+        n = self.elements
+        return np.asarray(kn, float) * self.half_widths(radii, i, j) ** 2 * (1 - 1 / n**2) / 3
+
+    def subset(self, keep: np.ndarray) -> FlatJoint:
+        return FlatJoint(self.width, self.state[keep].copy(), self.ft[keep].copy(),
+                         self.rot[keep].copy())
+
+    def broken(self) -> dict[str, int]:
+        """Number of broken elements by mode."""
+        return {"tension": int(np.count_nonzero(self.state == 1)),
+                "shear": int(np.count_nonzero(self.state == 2))}
+
+
+@dataclass
 class Bonds:
     """Bonds as structure-of-arrays; a broken bond stays as a frictional contact.
 
@@ -107,7 +164,11 @@ class Bonds:
         compression still pushes (default 0)
     tensile, cohesion : [b] the bond's tensile strength ``R_n`` and shear strength at zero
         normal force ``R_t``, N (``inf`` never breaks; default: the contact law's)
-    tan_phi : [b] ``tan(phi_b)`` of the ``mohr_coulomb`` law (0 for ``contact``)
+    tan_phi : [b] ``tan(phi_b)`` of the ``mohr_coulomb`` and ``flat_joint`` laws (0 for
+        ``contact``)
+    joint : the elements of flat-jointed bonds (``None``: the bonds break as a whole, by
+        the ``contact`` or ``mohr_coulomb`` law); ``state`` then records each bond's first
+        element break
     """
 
     i: np.ndarray
@@ -123,6 +184,7 @@ class Bonds:
     tensile: np.ndarray | None = None
     cohesion: np.ndarray | None = None
     tan_phi: np.ndarray | None = None
+    joint: FlatJoint | None = None
 
     def __post_init__(self):
         if self.c0 is None:
@@ -218,7 +280,8 @@ class Bonds:
         return Bonds(index[self.i[k]], index[self.j[k]], self.kn[k].copy(), self.kt[k].copy(),
                      self.d0[k].copy(), self.ft[k].copy(), self.state[k].copy(),
                      self.t_break[k].copy(), self.x_break[k].copy(), self.c0[k].copy(),
-                     part(self.tensile), part(self.cohesion), part(self.tan_phi))
+                     part(self.tensile), part(self.cohesion), part(self.tan_phi),
+                     None if self.joint is None else self.joint.subset(k))
 
     def counts(self) -> dict[str, int]:
         """Number of bonds in each state."""

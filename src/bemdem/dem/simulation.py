@@ -104,6 +104,7 @@ class Wall:
 
 DISC_STATE = ("x0", "u", "v", "theta", "omega", "fix", "vpres", "f_ext", "m_ext")
 BOND_STATE = ("d0", "ft", "state", "t_break", "x_break", "c0")
+JOINT_STATE = ("state", "ft", "rot")
 
 
 def _restored(current: np.ndarray, saved, key: str) -> np.ndarray:
@@ -273,7 +274,8 @@ class Simulation:
         dict of str to ndarray
             Flat keys: ``discs.<a>`` for ``a`` in :data:`DISC_STATE` and ``discs.moving``
             (the degrees of freedom :meth:`prescribe` moves), ``bonds.<a>`` for ``a`` in
-            :data:`BOND_STATE`, the unbonded pairs with their tangential spring forces
+            :data:`BOND_STATE` (and ``bonds.joint.<a>`` for ``a`` in :data:`JOINT_STATE`
+            for flat joints), the unbonded pairs with their tangential spring forces
             ``contacts.i``, ``contacts.j``, ``contacts.ft``, the walls ``walls.state``
             (point, normal, tangential speed) and ``walls.ft``, and the clock and work
             ``sim.time``, ``sim.steps``, ``sim.hold_at``, ``sim.work`` (0-d arrays for the
@@ -284,6 +286,8 @@ class Simulation:
         moving = getattr(self, "_moving", None)
         out["discs.moving"] = np.zeros((d.n, 2), bool) if moving is None else moving.copy()
         out.update({f"bonds.{a}": getattr(b, a).copy() for a in BOND_STATE})
+        if b.joint is not None:
+            out.update({f"bonds.joint.{a}": getattr(b.joint, a).copy() for a in JOINT_STATE})
         out["contacts.i"] = self._ci.copy()
         out["contacts.j"] = self._cj.copy()
         out["contacts.ft"] = self._cft.copy()
@@ -314,6 +318,10 @@ class Simulation:
             for a in names:
                 key = f"{part}.{a}"
                 setattr(obj, a, _restored(getattr(obj, a), arrays[key], key))
+        if b.joint is not None:
+            for a in JOINT_STATE:
+                key = f"bonds.joint.{a}"
+                setattr(b.joint, a, _restored(getattr(b.joint, a), arrays[key], key))
         if "discs.moving" in arrays:
             moving = np.asarray(arrays["discs.moving"], bool)
             self._moving = moving.copy() if moving.any() else None
@@ -352,8 +360,10 @@ class Simulation:
         contacts), whose dashpots all act on its fastest modes.
         """
         d, b = self.discs, self.bonds
+        kr = (np.zeros(b.n) if b.joint is None
+              else b.joint.bending_stiffness(b.kn, d.radius, b.i, b.j))
         lam = K.critical_step_bound(
-            d.x0, d.u, d.radius, d.mass, d.inertia, b.i, b.j, b.kn, b.kt, b.state,
+            d.x0, d.u, d.radius, d.mass, d.inertia, b.i, b.j, b.kn, b.kt, kr, b.state,
             self._ci, self._cj, self.law.kn, self.law.kt, self.law.kn, self.law.kt,
             len(self.walls),
         )
@@ -380,15 +390,23 @@ class Simulation:
         :class:`KeyboardInterrupt` (see :func:`keyboard_interrupts`).
         """
         d, b, law = self.discs, self.bonds, self.law
+        fj = b.joint
         alpha = self.damping.coefficient if self.damping.kind == "local" else 0.0
         xi = self.damping.coefficient if self.damping.kind == "viscous" else 0.0
         scale_of = load if callable(load) else (lambda _t, s=float(load): s)
         half_skin = 0.5 * self.skin
         for k in range(n):
-            K.bond_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, b.i, b.j, b.kn, b.kt,
-                          b.d0, b.c0, b.ft, b.state, b.tensile, b.cohesion, b.tan_phi,
-                          law.friction, xi, xi, self.time, self.dt, self._bf, self._bmi,
-                          self._bmj, b.t_break, b.x_break)
+            if fj is None:
+                K.bond_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, b.i, b.j, b.kn,
+                              b.kt, b.d0, b.c0, b.ft, b.state, b.tensile, b.cohesion,
+                              b.tan_phi, law.friction, xi, xi, self.time, self.dt, self._bf,
+                              self._bmi, self._bmj, b.t_break, b.x_break)
+            else:
+                K.flat_joint_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, b.i, b.j,
+                                    b.kn, b.kt, b.d0, b.state, b.tensile, b.cohesion,
+                                    b.tan_phi, law.friction, xi, xi, self.time, self.dt,
+                                    fj.width, fj.state, fj.ft, fj.rot, self._bf, self._bmi,
+                                    self._bmj, b.t_break, b.x_break)
             if self._ci.shape[0]:
                 K.pair_forces(d.x0, d.u, d.v, d.omega, d.radius, d.mass, self._ci, self._cj,
                               law.kn, law.kt, self._cft, law.friction, xi, xi, self.dt,
@@ -465,10 +483,20 @@ class Simulation:
     # -------------------------------------------------------------- diagnostics
     def strain_energy(self) -> float:
         """Elastic energy stored in bond and contact springs, J."""
-        d, b = self.discs, self.bonds
-        return float(K.strain_energy(d.x0, d.u, d.v, d.omega, d.radius, b.i, b.j, b.kn, b.kt,
-                                     b.d0, b.c0, b.ft, b.state, self._ci, self._cj, self.law.kn,
-                                     self.law.kt, self._cft, self.law.friction, self.dt))
+        d, b, law = self.discs, self.bonds, self.law
+        fj = b.joint
+        if fj is None:
+            return float(K.strain_energy(d.x0, d.u, d.v, d.omega, d.radius, b.i, b.j, b.kn,
+                                         b.kt, b.d0, b.c0, b.ft, b.state, self._ci, self._cj,
+                                         law.kn, law.kt, self._cft, law.friction, self.dt))
+        none = np.zeros(0, dtype=np.int64)
+        contacts = K.strain_energy(d.x0, d.u, d.v, d.omega, d.radius, none, none, b.kn, b.kt,
+                                   b.d0, b.c0, b.ft, b.state, self._ci, self._cj, law.kn,
+                                   law.kt, self._cft, law.friction, self.dt)
+        joints = K.flat_joint_energy(d.x0, d.u, d.v, d.omega, d.radius, b.i, b.j, b.kn, b.kt,
+                                     b.d0, law.friction, self.dt, fj.width, fj.state, fj.ft,
+                                     fj.rot)
+        return float(contacts + joints)
 
     @property
     def fres(self) -> np.ndarray:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bemdem.dem.bonds import Bonds, ContactLaw, bond_areas, strength_factors
+from bemdem.dem.bonds import Bonds, ContactLaw, FlatJoint, bond_areas, strength_factors
 from bemdem.dem.calibrate import Calibration, calibrate
 from bemdem.dem.packing import (
     Packing,
@@ -248,14 +248,19 @@ def _force(stress, area) -> float:
 def _bond_strengths(bonds: Bonds, radii: np.ndarray, thickness: float, bs: BondSpec) -> None:
     """Each bond's strengths from the stresses of ``bs`` on its own section
     (:func:`bemdem.dem.bonds.bond_areas`), scattered by ``bs.strength_scatter``; the
-    ``mohr_coulomb`` law's ``tan(friction_angle)``."""
+    ``mohr_coulomb`` and ``flat_joint`` laws' ``tan(friction_angle)``; a flat joint's
+    intact elements, its strengths on its face ``2 width min(r_i, r_j) t``."""
     area = bond_areas(radii, bonds.i, bonds.j, thickness)
+    if bs.law == "flat_joint":
+        area = area * float(bs.width)
     factor = strength_factors(bonds.n, float(bs.strength_scatter), int(bs.strength_seed))
-    tan_phi = np.tan(np.radians(float(bs.friction_angle))) if bs.law == "mohr_coulomb" else 0.0
+    tan_phi = np.tan(np.radians(float(bs.friction_angle))) if bs.law != "contact" else 0.0
     bonds.set_strengths(
         np.inf if bs.tensile_strength is None else float(bs.tensile_strength) * area * factor,
         np.inf if bs.shear_strength is None else float(bs.shear_strength) * area * factor,
         tan_phi)
+    if bs.law == "flat_joint":
+        bonds.joint = FlatJoint.intact(bonds.n, int(bs.elements), float(bs.width))
 
 
 def build_dem(model: Model, name: str) -> DemSetup:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bemdem.dem.bonds import Bonds, ContactLaw
+from bemdem.dem.bonds import Bonds, ContactLaw, FlatJoint
 from bemdem.dem.calibrate import Calibration
 from bemdem.dem.packing import Packing, Region2D, mean_coordination
 from bemdem.dem.simulation import Damping
@@ -382,6 +382,12 @@ def _anchor(discs: Discs, bonds: Bonds, ids: np.ndarray, feet: np.ndarray,
     out.set_strengths(np.concatenate([bonds.tensile, np.full(k, law.tensile_strength)]),
                       np.concatenate([bonds.cohesion, np.full(k, law.shear_strength)]),
                       np.concatenate([bonds.tan_phi, np.zeros(k)]))
+    if bonds.joint is not None:
+        fj = FlatJoint.intact(out.n, bonds.joint.elements, bonds.joint.width)
+        fj.state[:bonds.n] = bonds.joint.state
+        fj.ft[:bonds.n] = bonds.joint.ft
+        fj.rot[:bonds.n] = bonds.joint.rot
+        out.joint = fj
     return new, out
 
 

@@ -541,10 +541,18 @@ class BondSpec(_Strict):
     ``2 min(r_i, r_j) t``; null never breaks.  ``law: contact`` is Onate & Rojek's bond
     (2004): broken when ``f_n > sigma_t A`` or ``|f_t| > tau A``; ``law: mohr_coulomb``
     adds the bond friction angle, ``|f_t| > tau A + tan(phi_b) max(-f_n, 0)``
-    (Scholtès & Donzé 2013)."""
+    (Scholtès & Donzé 2013); ``law: flat_joint`` cuts each bond's face into ``elements``
+    that carry force and moment and break one by one by the Mohr-Coulomb criterion,
+    broken faces still resisting closure (Potyondy 2012)."""
 
-    law: Literal["contact", "mohr_coulomb"] = Field(
-        default="contact", description="Bond law: contact or mohr_coulomb.")
+    law: Literal["contact", "mohr_coulomb", "flat_joint"] = Field(
+        default="contact", description="Bond law: contact, mohr_coulomb or flat_joint.")
+    elements: int = Field(
+        default=4, ge=1, le=16,
+        description="Elements per bond face (law: flat_joint).")
+    width: Number = Field(
+        default=1.0, gt=0.0, le=3.0,
+        description="Face width over the smaller disc's diameter (law: flat_joint).")
 
     kn: Number | Literal["auto"] = Field(default="auto", description="Normal stiffness, N/m.")
     kt: Number | Literal["auto"] = Field(default="auto", description="Tangential, N/m.")
@@ -560,7 +568,7 @@ class BondSpec(_Strict):
         description="Interaction range: also bond pairs closer than range (r_i + r_j).")
     friction_angle: Number = Field(
         default=0.0, ge=0.0, lt=90.0,
-        description="Bond friction angle phi_b, degrees (law: mohr_coulomb).")
+        description="Bond friction angle phi_b, degrees (mohr_coulomb, flat_joint).")
     strength_scatter: Number = Field(
         default=0.0, ge=0.0, lt=1.0,
         description="Coefficient of variation of the bonds' strengths (Weibull).")
@@ -570,8 +578,14 @@ class BondSpec(_Strict):
     def _law_keys(self) -> BondSpec:
         if self.law == "contact" and self.friction_angle != 0:
             _raise_problems("BondSpec", [_problem(
-                ("friction_angle",), "needs law: mohr_coulomb (the contact law's shear "
-                "strength does not depend on the normal force)", self.friction_angle)])
+                ("friction_angle",), "needs law: mohr_coulomb or flat_joint (the contact "
+                "law's shear strength does not depend on the normal force)",
+                self.friction_angle)])
+        for key, default in (("elements", 4), ("width", 1.0)):
+            if self.law != "flat_joint" and getattr(self, key) != default:
+                _raise_problems("BondSpec", [_problem(
+                    (key,), "needs law: flat_joint (the other laws' bonds have no face)",
+                    getattr(self, key))])
         return self
 
     @field_validator("kn", "kt")
