@@ -614,11 +614,13 @@ def _edge_wall(A, B, r, pos, rad, bnd, lift, wall, head, link, x0, y0, h, nx, ny
 
 
 @njit(cache=True)
-def advancing_front(pool, sx, sy, bnd, x0, y0, h, nx, ny, cap, eps, lift, look, fit):
+def advancing_front(pool, flips, sx, sy, bnd, x0, y0, h, nx, ny, cap, eps, lift, look, fit):
     """Feng, Han & Owen (2003) advancing-front filling of a region, grown from (sx, sy).
 
     The front is a closed counter-clockwise chain of discs, started by three mutually
-    touching discs at the seed.  The live front disc A nearest the seed (binary heap) and
+    touching discs at the seed.  The live front disc nearest the seed (binary heap) is
+    taken; with ``flips[k]`` set at the k-th choice (cyclically) and its predecessor live,
+    A is that predecessor, else the disc itself (all ``flips`` false: FHO's order).  A and
     its successor B receive a new disc C touching both, right of A -> B (outside the
     chain), of a radius from ``pool``:
 
@@ -677,6 +679,7 @@ def advancing_front(pool, sx, sy, bnd, x0, y0, h, nx, ny, cap, eps, lift, look, 
         hs = _heap_push(hk, hv, hs, np.hypot(pos[i, 0] - sx, pos[i, 1] - sy), i)
     flen = 3
     status = 0
+    it = 0
 
     while hs > 0:
         A = hv[0]
@@ -687,6 +690,9 @@ def advancing_front(pool, sx, sy, bnd, x0, y0, h, nx, ny, cap, eps, lift, look, 
             status = 1
             break
         r = pool[used]
+        if flips[it % flips.size] and not dead[prv[A]]:
+            A = prv[A]  # the edge before A instead of the one after it
+        it += 1
         B = nxt[A]
         placed = False
         while True:

@@ -19,9 +19,12 @@ bond directions alone):
 
 Random packings have no closed form: a *virtual test* solves the static bond network
 (3 degrees of freedom per disc, the same springs as the DEM) with an affine displacement
-imposed on a boundary layer, measures the mean stress by the Love-Weber formula
-``sigma_ij = (1 / A) sum_bonds f_i l_j`` (Potyondy & Cundall 2004, eq. 10), and finds
-the ratio ``kt / kn`` that gives nu by bisection; ``kn`` then follows by linearity.
+imposed on a boundary layer, measures in an interior window the mean stress by the
+Love-Weber formula ``sigma_ij = (1 / A) sum_bonds f_i l_j`` (Potyondy & Cundall 2004,
+eq. 10) and the strain by a least-squares fit of the discs' displacements, and finds the
+ratio ``kt / kn`` that gives nu by Brent's method; ``kn`` then follows by linearity.  The
+calibrated springs are checked on a second, independent sample.  The method, its size
+dependence and the measured bias are in ``docs/packings.md``.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ __all__ = [
     "lattice_moduli",
     "nu_range",
     "network_lame",
+    "network_elasticity",
     "random_calibration",
     "calibrate",
 ]
@@ -60,7 +64,9 @@ class Calibration:
     E, nu, plane, thickness : the target
     nu_range : (lowest, highest) Poisson ratio the packing can reach in this plane state
     achieved : (E, nu) of the calibrated assembly (equal to the target for the formulas;
-        measured by the virtual test for random packings)
+        for random packings measured by the virtual test on ``checked``)
+    checked : where ``achieved`` was measured ("the lattice formulas", a fresh sample)
+    notes : warnings (a very small ``kt / kn``)
     """
 
     kn: float
@@ -73,6 +79,8 @@ class Calibration:
     thickness: float
     nu_range: tuple[float, float]
     achieved: tuple[float, float]
+    checked: str = "the lattice formulas"
+    notes: tuple[str, ...] = ()
 
 
 def target_lame(E: float, nu: float, plane: str = "strain") -> tuple[float, float]:
@@ -140,14 +148,19 @@ def lattice_calibration(kind: str, E: float, nu: float, thickness: float = 1.0,
         kn = kt = 2 * thickness * mu
     else:
         if not (lo < nu < hi):
+            other = ("; or plane stress, where it reaches nu < 1/3"
+                     if plane == "strain" and nu < 1.0 / 3.0 else "")
             raise ModelError(
                 f"a hexagonal lattice reaches {lo:g} < nu < {hi:.4g} in plane {plane} "
-                f"(asked nu = {nu}): kt = kn (1 - 3 nu*) / (1 + nu*) would not be positive"
+                f"(asked nu = {nu}): kt = kn (1 - 3 nu*) / (1 + nu*) would not be positive; "
+                "use a random packing (packing: {kind: random, r_min: ..., r_max: ...}, "
+                f"kn: auto), whose virtual test reaches nu = {nu}{other}"
             )
         kn = 2 * thickness * (mu + lam) / SQ3
         kt = 2 * thickness * (mu - lam) / SQ3
     return Calibration(kn, kt, kind, "lattice formula", E, nu, plane, thickness, (lo, hi),
-                       lattice_moduli(kind, kn, kt, thickness, plane))
+                       lattice_moduli(kind, kn, kt, thickness, plane),
+                       notes=_notes(kn, kt))
 
 
 def network_stiffness(pos, radii, pairs, kn, kt):
@@ -180,18 +193,13 @@ def network_stiffness(pos, radii, pairs, kn, kt):
     return sp.csr_matrix((ke.ravel(), (rows, cols)), shape=(N, N)), gn, gt, dofs
 
 
-def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float,
-                 layer: float | None = None) -> tuple[float, float]:
-    """In-plane Lame constants ``(lambda_2, mu)`` of a bonded packing by a virtual test.
+def _virtual_test(positions, radii, pairs, thickness: float, kn, kt,
+                  layer: float | None = None, core=None) -> tuple[np.ndarray, np.ndarray]:
+    """Stresses and strains of the three load cases of the virtual test (Voigt, [3, 3]).
 
-    The discs within ``layer`` (default two maximum diameters) of the packing's bounding
-    box follow an affine displacement (no rotation); the rest are solved statically.
-    Three strains are applied (uniaxial strain along x and y, pure shear); the Love-Weber
-    mean stress over the bonds whose midpoints lie in the interior window (the bounding
-    box less twice the layer), divided by its area times ``thickness``, gives the
-    constants by an isotropic least-squares fit.  Counting bonds by their midpoints biases
-    the result by about (bond length / window size), checked on the hexagonal lattice
-    against its closed form (benchmarks/README.md, "Figures quoted by docstrings").
+    Returns ``(S, Eps)``: column k holds case k's mean stress ``(s_xx, s_yy, s_xy)`` and
+    strain ``(e_xx, e_yy, 2 e_xy)`` in the interior window, as :func:`network_lame`
+    describes.
     """
     pos = np.asarray(positions, float)
     r = np.asarray(radii, float)
@@ -202,6 +210,8 @@ def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float
     layer = 4 * r.max() if layer is None else layer
     lo, hi = pos.min(axis=0), pos.max(axis=0)
     edge = np.any((pos - lo < layer) | (hi - pos < layer), axis=1)
+    if core is not None:
+        cc, rc = np.asarray(core[:2], float), float(core[2])
     if edge.all() or not edge.any():
         raise ModelError("the packing is too small for a virtual test (no interior discs)")
     fixed = np.zeros(3 * len(pos), bool)
@@ -209,18 +219,39 @@ def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float
     free = ~fixed
     Kff = K[free][:, free].tocsc()
     Kfb = K[free][:, fixed]
-    solve = spla.factorized(Kff)
-    mid = 0.5 * (pos[pairs[:, 0]] + pos[pairs[:, 1]])
+    # symmetric positive definite: a symmetric ordering, no pivoting (half the time of
+    # the default COLAMD for the networks of a calibration)
+    solve = spla.splu(Kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options={"SymmetricMode": True}).solve
     wlo, whi = lo + 2 * layer, hi - 2 * layer
     if np.any(whi <= wlo):
         raise ModelError("the packing is too small for a virtual test (no interior window)")
+    mid = 0.5 * (pos[pairs[:, 0]] + pos[pairs[:, 1]])
     inner = np.all((mid >= wlo) & (mid < whi), axis=1)
+    held = np.all((pos >= wlo) & (pos < whi), axis=1)
     w_area = float(np.prod(whi - wlo))
-    e = 1e-4
-    stresses = []
+    if core is not None:
+        rw = rc + layer
+        if np.any(cc - rw <= wlo) or np.any(cc + rw >= whi):
+            raise ModelError("the packing is too small for a virtual test (the core fills "
+                             "the window)")
+        inner &= np.linalg.norm(mid - cc, axis=1) >= rw
+        held &= np.linalg.norm(pos - cc, axis=1) >= rw
+        w_area -= np.pi * rw * rw
+    if np.count_nonzero(held) < 3:
+        raise ModelError("the packing is too small for a virtual test (no interior window)")
     center = 0.5 * (lo + hi)
-    for eps in (np.array([[e, 0.0], [0.0, 0.0]]), np.array([[0.0, 0.0], [0.0, e]]),
-                np.array([[0.0, e], [e, 0.0]])):
+    X = np.column_stack([np.ones(np.count_nonzero(held)), pos[held] - center])
+    d = pos[pairs[:, 1]] - pos[pairs[:, 0]]
+    nvec = d / np.linalg.norm(d, axis=1)[:, None]
+    tvec = np.column_stack([-nvec[:, 1], nvec[:, 0]])
+    kn_b = np.broadcast_to(np.asarray(kn, float), len(pairs))
+    kt_b = np.broadcast_to(np.asarray(kt, float), len(pairs))
+    e = 1e-4
+    S = np.empty((3, 3))
+    Eps = np.empty((3, 3))
+    for k, eps in enumerate((np.array([[e, 0.0], [0.0, 0.0]]), np.array([[0.0, 0.0], [0.0, e]]),
+                             np.array([[0.0, e], [e, 0.0]]))):
         u = np.zeros(3 * len(pos))
         ua = (pos - center) @ eps.T
         u[0::3], u[1::3] = ua[:, 0], ua[:, 1]
@@ -228,24 +259,71 @@ def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float
         ue = u[dofs]
         dn = np.einsum("bk,bk->b", gn, ue)
         dt = np.einsum("bk,bk->b", gt, ue)
-        d = pos[pairs[:, 1]] - pos[pairs[:, 0]]
-        nvec = d / np.linalg.norm(d, axis=1)[:, None]
-        tvec = np.column_stack([-nvec[:, 1], nvec[:, 0]])
-        f = (kn * dn)[:, None] * nvec + (kt * dt)[:, None] * tvec  # force on j by i, negated
+        f = (kn_b * dn)[:, None] * nvec + (kt_b * dt)[:, None] * tvec  # on j by i, negated
         sig = np.einsum("bi,bj->ij", f[inner], d[inner]) / (w_area * thickness)
-        stresses.append(0.5 * (sig + sig.T))
-    s1, s2, s3 = stresses
-    # isotropic fit: s1 = [[l+2m, 0],[0, l]] e, s2 = [[l, 0],[0, l+2m]] e, s3 = [[0,2m],[2m,0]] e
-    A = np.array([[1, 2], [1, 0], [1, 0], [1, 2], [0, 2], [0, 2]], float) * e
-    bvec = np.array([s1[0, 0], s1[1, 1], s2[0, 0], s2[1, 1], s3[0, 1], s3[1, 0]])
-    lam, mu = np.linalg.lstsq(A, bvec, rcond=None)[0]
+        sig = 0.5 * (sig + sig.T)
+        gx = np.linalg.lstsq(X, u[0::3][held], rcond=None)[0][1:]
+        gy = np.linalg.lstsq(X, u[1::3][held], rcond=None)[0][1:]
+        S[:, k] = sig[0, 0], sig[1, 1], sig[0, 1]
+        Eps[:, k] = gx[0], gy[1], gx[1] + gy[0]
+    return S, Eps
+
+
+def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float,
+                 layer: float | None = None, core=None) -> tuple[float, float]:
+    """In-plane Lame constants ``(lambda_2, mu)`` of a bonded packing by a virtual test.
+
+    The discs within ``layer`` (default two maximum diameters) of the packing's bounding
+    box follow an affine displacement (no rotation); the rest are solved statically
+    (:func:`network_stiffness`).  Three strains are applied (uniaxial strain along x and
+    y, pure shear).  Stress and strain are both measured in the interior window, the
+    bounding box less twice the layer: the Love-Weber mean stress ``sigma = (1 / (A t))
+    sum_bonds f (x) l`` over the bonds whose midpoints lie in it (Potyondy & Cundall 2004,
+    eq. 10), and the strain of the linear displacement field fitted by least squares to
+    the discs whose centres lie in it (less, with ``core = (x, y, R)``, the disc of radius
+    ``R + layer`` about ``(x, y)``: the discs there are solved with the rest but not
+    measured, e.g. the stiffer core of a random packing about its seed, see
+    :func:`calibrate`); the constants follow from the isotropic fit
+    ``sigma = lambda_2 tr(eps) I + 2 mu eps`` over the three cases (9 equations).  The
+    strain is measured, not taken as the one imposed: next to the imposed layer the
+    assembly cannot relax, strains less and is stiffer, so that the imposed strain reads
+    a modulus 3% too high on a sample of 40 to 160 diameters (``docs/packings.md``).
+    Counting bonds by their midpoints biases the stress by about (bond length / window
+    size) on a lattice, checked on the hexagonal lattice against its closed form
+    (benchmarks/README.md, "Figures quoted by docstrings").
+    """
+    S, Eps = _virtual_test(positions, radii, pairs, thickness, kn, kt, layer, core)
+    tr = Eps[0] + Eps[1]
+    A = np.concatenate([np.column_stack([tr, 2 * Eps[0]]), np.column_stack([tr, 2 * Eps[1]]),
+                        np.column_stack([np.zeros(3), Eps[2]])])
+    b = np.concatenate([S[0], S[1], S[2]])
+    lam, mu = np.linalg.lstsq(A, b, rcond=None)[0]
     return float(lam), float(mu)
+
+
+def network_elasticity(positions, radii, pairs, thickness: float, kn: float,
+                       kt: float, layer: float | None = None, core=None) -> np.ndarray:
+    """The in-plane stiffness ``C`` [3, 3] of a bonded packing (Voigt: ``(s_xx, s_yy,
+    s_xy) = C (e_xx, e_yy, 2 e_xy)``), without assuming isotropy: ``C = S Eps^-1`` from the
+    three cases of :func:`network_lame`.  An isotropic medium has ``C_11 = C_22 = lambda_2
+    + 2 mu``, ``C_12 = lambda_2``, ``C_33 = mu`` and no coupling terms."""
+    S, Eps = _virtual_test(positions, radii, pairs, thickness, kn, kt, layer, core)
+    C = S @ np.linalg.inv(Eps)
+    return 0.5 * (C + C.T)
 
 
 def random_calibration(positions, radii, pairs, E: float, nu: float,
                        thickness: float = 1.0, plane: str = "strain",
-                       kind: str = "random") -> Calibration:
-    """``kn``, ``kt`` of a bonded packing by virtual tests (bisection on ``kt / kn``).
+                       kind: str = "random", check=None, core=None) -> Calibration:
+    """``kn``, ``kt`` of a bonded packing by virtual tests (:func:`network_lame`).
+
+    ``nu`` of the assembly depends on ``kappa = kt / kn`` alone and falls as it grows;
+    Brent's method on ``ln kappa`` in ``[ln 1e-3, ln 1e3]`` finds the ratio that gives
+    the target (``ln kappa`` to 1e-3, nu to about 1e-4); ``kn`` then follows from ``mu``,
+    linear in the springs.  ``core``: see :func:`network_lame`.
+    ``check``: another packing ``(positions, radii, pairs)`` of the same statistics, on
+    which the calibrated springs are measured for :attr:`Calibration.achieved` (a fresh
+    sample, not the one fitted); without it, the fitted sample's own values.
 
     Raises
     ------
@@ -253,10 +331,12 @@ def random_calibration(positions, radii, pairs, E: float, nu: float,
         If ``nu`` lies outside the range the packing reaches for ``kt / kn`` in
         [1e-3, 1e3] (the range is in the message).
     """
+    from scipy.optimize import brentq
+
     lam_t, mu_t = target_lame(E, nu, plane)
 
     def nu_of(kappa):
-        lam, mu = network_lame(positions, radii, pairs, thickness, 1.0, kappa)
+        lam, mu = network_lame(positions, radii, pairs, thickness, 1.0, kappa, core=core)
         return _from_lame(lam, mu, plane)[1], lam, mu
 
     lo_k, hi_k = 1e-3, 1e3
@@ -267,34 +347,58 @@ def random_calibration(positions, radii, pairs, E: float, nu: float,
             f"this packing reaches {nu_lo:.3f} < nu < {nu_hi:.3f} in plane {plane} "
             f"(asked nu = {nu})"
         )
-    a, b = np.log(lo_k), np.log(hi_k)
-    for _ in range(60):
-        mid = 0.5 * (a + b)
-        if nu_of(np.exp(mid))[0] > nu:
-            a = mid
-        else:
-            b = mid
-        if b - a < 1e-10:
-            break
-    kappa = float(np.exp(0.5 * (a + b)))
-    _, lam1, mu1 = nu_of(kappa)
+    last = {}
+
+    def f(log_k):
+        last[log_k] = nu_of(np.exp(log_k))
+        return last[log_k][0] - nu
+
+    log_k = brentq(f, np.log(lo_k), np.log(hi_k), xtol=1e-3, rtol=1e-6)
+    kappa = float(np.exp(log_k))
+    _, lam1, mu1 = last[log_k] if log_k in last else nu_of(kappa)
     kn = mu_t / mu1
-    achieved = _from_lame(lam1 * kn, mu1 * kn, plane)
-    return Calibration(kn, kappa * kn, kind, "virtual test", E, nu, plane, thickness,
-                       (nu_lo, nu_hi), achieved)
+    kt = kappa * kn
+    if check is None:
+        achieved = _from_lame(lam1 * kn, mu1 * kn, plane)
+        checked = "the fitted sample itself"
+    else:
+        lam2, mu2 = network_lame(*check, thickness, kn, kt, core=core)
+        achieved = _from_lame(lam2, mu2, plane)
+        checked = f"a fresh sample of {len(check[0])} discs"
+    return Calibration(kn, kt, kind, "virtual test", E, nu, plane, thickness,
+                       (nu_lo, nu_hi), achieved, checked, _notes(kn, kt))
+
+
+SMALL_KT = 0.05
+
+
+def _notes(kn: float, kt: float) -> tuple[str, ...]:
+    """The warnings of a calibration: ``kt / kn`` below :data:`SMALL_KT`."""
+    if kt / kn >= SMALL_KT:
+        return ()
+    return (f"kt / kn = {kt / kn:.3g} is very small (below {SMALL_KT:g}): the bonds hardly "
+            "resist sliding, so the assembly's shear stiffness and strength hang on a few "
+            "bonds and a cracking run slides along the packing's contact lines; a random "
+            "packing reaches this nu with a larger kt / kn, or use plane stress or a "
+            "smaller nu",)
 
 
 def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str = "strain",
               r_min: float | None = None, r_max: float | None = None, seed: int = 0,
-              bond_gap: float = 0.05, sample_diameters: float = 40.0,
+              bond_gap: float = 0.05, sample_diameters: float | None = None,
               bond_range: float = 1.0, radius: float | None = None) -> Calibration:
     """``kn``, ``kt`` for a packing kind: the lattice formulas, or for ``random`` a virtual
-    test on a square sample of ``sample_diameters`` mean diameters packed with radii in
-    [``r_min``, ``r_max``] (seeded), bonded where the gap is below ``bond_gap * r_min`` or
-    the distance below ``bond_range (r_i + r_j)`` (:meth:`Bonds.from_packing`).  A lattice
+    test on a square sample of ``sample_diameters`` (default :data:`SAMPLE_DIAMETERS`,
+    40 for a lattice) mean diameters packed with radii in [``r_min``, ``r_max``] (seeded)
+    and measured outside its core, the disc of :data:`CORE_DIAMETERS` about the seed of
+    its advancing front (the square's centre), which is stiffer than the rest; bonded
+    where the gap is below ``bond_gap * r_min`` or the distance below ``bond_range (r_i +
+    r_j)`` (:meth:`Bonds.from_packing`).  A lattice
     with ``bond_range`` > 1 (of ``radius``) bonds more than its nearest neighbours, which
-    its formulas do not count: it takes the virtual test too.  What ``kn: auto`` in a
-    model file and ``bemdem calibrate`` use."""
+    its formulas do not count: it takes the virtual test too.  A random packing's
+    calibration is checked on a second sample of the same size packed with ``seed +
+    CHECK_SEED``: :attr:`Calibration.achieved` is what that sample reads, not the fit.
+    What ``kn: auto`` in a model file and ``bemdem calibrate`` use."""
     from bemdem.dem.bonds import Bonds
     from bemdem.dem.packing import Region2D, hexagonal_lattice, random_packing, square_lattice
 
@@ -305,19 +409,34 @@ def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str
     if kind == "random":
         if r_min is None or r_max is None:
             raise ModelError("a random packing needs r_min and r_max to calibrate")
-        side = sample_diameters * (r_min + r_max)
+        side = (SAMPLE_DIAMETERS if sample_diameters is None else sample_diameters) * (
+            r_min + r_max)
         region = Region2D.rectangle(0.0, 0.0, side, side)
-        pk = random_packing(region, r_min, r_max, seed=seed)
         r_small = r_min
-    else:
-        if radius is None:
-            raise ModelError("a lattice with a bond range above 1 needs its radius to "
-                             "calibrate")
-        side = sample_diameters * 2 * radius
-        region = Region2D.rectangle(0.0, 0.0, side, side)
-        pk = (square_lattice if kind == "square" else hexagonal_lattice)(region, radius)
-        r_small = radius
-    bonds = Bonds.from_packing(pk.positions, pk.radii, 1.0, 1.0, bond_gap * r_small,
-                               bond_range)
+        core = (0.5 * side, 0.5 * side, CORE_DIAMETERS * (r_min + r_max))
+
+        def sample(s):
+            pk = random_packing(region, r_min, r_max, seed=s)
+            bonds = Bonds.from_packing(pk.positions, pk.radii, 1.0, 1.0, bond_gap * r_small,
+                                       bond_range)
+            return pk.positions, pk.radii, np.column_stack([bonds.i, bonds.j])
+
+        return random_calibration(*sample(seed), E, nu, thickness, plane, kind,
+                                  check=sample(seed + CHECK_SEED), core=core)
+    if radius is None:
+        raise ModelError("a lattice with a bond range above 1 needs its radius to calibrate")
+    side = (40.0 if sample_diameters is None else sample_diameters) * 2 * radius
+    region = Region2D.rectangle(0.0, 0.0, side, side)
+    pk = (square_lattice if kind == "square" else hexagonal_lattice)(region, radius)
+    bonds = Bonds.from_packing(pk.positions, pk.radii, 1.0, 1.0, bond_gap * radius, bond_range)
     pairs = np.column_stack([bonds.i, bonds.j])
     return random_calibration(pk.positions, pk.radii, pairs, E, nu, thickness, plane, kind)
+
+
+#: the check sample of a random calibration is packed with the seed plus this
+CHECK_SEED = 7919
+#: side of a random calibration's sample, mean diameters: twice as wide reads within 1%
+#: (docs/packings.md)
+SAMPLE_DIAMETERS = 80.0
+#: radius of the core about the front's seed left out of the measure, mean diameters
+CORE_DIAMETERS = 20.0

@@ -509,7 +509,8 @@ def _boundary_cells(region: Region2D, x0, y0, h, nx, ny, rq):
     return (seg, circ, eprev, enext, start, edges, cin, float(rq))
 
 
-def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None) -> Packing:
+def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None,
+                   sides: str = "random") -> Packing:
     """Dense random packing of discs with radii uniform in ``[r_min, r_max]``.
 
     Method
@@ -517,13 +518,22 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None)
     1. Advancing front (Feng, Han & Owen, "Filling domains with disks: an advancing front
        approach", IJNME 56 (2003) 699-713), grown from the deepest point of the region
        (of a 65 x 65 grid over its bounds).  The front is a closed counter-clockwise
-       chain of discs, started by three mutually touching discs.  The front disc A
-       nearest the seed (binary heap) and its successor B receive a new disc C touching
-       both, outside the chain: from the triangle ``|AB| = d``, ``|AC| = r_A + r``,
-       ``|BC| = r_B + r``, ``C = A + t u + h n`` with ``t = (|AC|^2 - |BC|^2 + d^2) / 2d``,
+       chain of discs, started by three mutually touching discs.  The front disc nearest
+       the seed (binary heap) and one of its two chain neighbours, the successor or the
+       predecessor at random (``sides="random"``, drawn from ``default_rng(seed)`` after
+       the radii), receive a new disc C touching both, outside the chain: for the edge
+       A -> B, from the triangle ``|AB| = d``, ``|AC| = r_A + r``, ``|BC| = r_B + r``,
+       ``C = A + t u + h n`` with ``t = (|AC|^2 - |BC|^2 + d^2) / 2d``,
        ``h = sqrt(|AC|^2 - t^2)``.  A front disc D overlapping C shortens the chain (the
        discs from B to D, or from D to A, leave the front; FHO section 3) and C is
-       recomputed.
+       recomputed.  FHO's own choice, always the edge after the disc (``sides="after"``,
+       kept to reproduce earlier packings), turns the front one way round the seed and
+       leaves a spiral fabric: the contact normals lean off the radial direction,
+       ``2 F_rt = -0.07``, a local anisotropy of 0.11 (:func:`bemdem.dem.fabric.homogeneity`);
+       the random side removes it.  Either way the packing is stiffer within about 20
+       diameters of the seed, where the front is strongly curved (coordination 4.6 within
+       5 diameters, 4.25 beyond 30), and stiffer along the radius than across it (by 10
+       to 15% in ``C_rr / C_tt``), see ``docs/packings.md``.
     2. Radii: ``default_rng(seed).uniform(r_min, r_max)`` drawn once, used in order; at
        each step the next 8 are tried and the one whose disc C comes closest to a third
        disc or to the boundary is swapped forward ("best fit").  The radii placed are
@@ -550,6 +560,9 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None)
     r_min, r_max : float, 0 < r_min <= r_max
     seed : int
         Seed of ``np.random.default_rng``; the same seed gives the same packing.
+    sides : "random" or "after"
+        Which edge of the chosen front disc is built on (step 1): either at random (the
+        default) or always the one after it (FHO).
     target_fraction : float in (0, 1], optional
         Required packing fraction: a ModelError is raised if the packing falls short
         (e.g. in a region only a few discs wide).  A constructive packing is not
@@ -565,7 +578,7 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None)
     ------
     ModelError
         r_min or r_max not positive, r_min > r_max, target_fraction outside (0, 1] or not
-        reached, or no disc fits in the region.
+        reached, an unknown ``sides``, or no disc fits in the region.
     """
     where = "random_packing"
     r_min = _positive(where, "r_min", r_min)
@@ -580,6 +593,8 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None)
         seed = int(seed)
     except (TypeError, ValueError):
         raise ModelError(f"{where}: seed = {seed!r} must be an integer") from None
+    if sides not in ("random", "after"):
+        raise ModelError(f"{where}: sides = {sides!r} must be 'random' or 'after'")
 
     x0, y0, x1, y1 = region.bounds()
     scale = region.scale() + r_max
@@ -600,11 +615,15 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None)
     sx, sy = _deepest_point(region)
     bnd = _boundary_cells(region, gx0, gy0, h, nx, ny, 3.0 * r_max * (1.0 + 1e-6) + 4.0 * lift)
 
-    pool = np.random.default_rng(seed).uniform(r_min, r_max, size=cap + 8)
+    rng = np.random.default_rng(seed)
+    pool = rng.uniform(r_min, r_max, size=cap + 8)
+    # which edge of the chosen front disc is built on: after it or before it, at random
+    flips = rng.random(cap + 8) < 0.5 if sides == "random" else np.zeros(1, dtype=np.bool_)
     if r_min == r_max:
         pool[:] = r_min
-    pos, rad, n, used, status, _, _ = K.advancing_front(pool, sx, sy, bnd, gx0, gy0, h,
-                                                         nx, ny, cap, eps, lift, _LOOK, _FIT)
+    pos, rad, n, used, status, _, _ = K.advancing_front(pool, flips, sx, sy, bnd,
+                                                         gx0, gy0, h, nx, ny, cap, eps, lift,
+                                                         _LOOK, _FIT)
     if status:  # pragma: no cover - the capacity bounds every packing
         raise RuntimeError(f"{where}: capacity {cap} exhausted (internal error)")
     pos, rad = pos[:n], rad[:n]

@@ -7,9 +7,9 @@ from typer.testing import CliRunner
 
 from bemdem.cli import app
 from bemdem.dem.bonds import Bonds, ContactLaw
-from bemdem.dem.calibrate import calibrate, network_lame
+from bemdem.dem.calibrate import calibrate
 from bemdem.dem.output import plot_damage, write_bonds_vtk, write_particles_vtk
-from bemdem.dem.packing import Region2D, contact_pairs, hexagonal_lattice, random_packing
+from bemdem.dem.packing import Region2D, hexagonal_lattice
 from bemdem.dem.simulation import Damping, Simulation
 from bemdem.dem.state import Discs
 from bemdem.errors import ModelError
@@ -65,16 +65,11 @@ def test_outputs_open_and_show_the_state(tmp_path):
 
 
 def test_random_calibration_reaches_its_target_in_a_fresh_virtual_test():
-    """Calibrate on one seed, check with the virtual test on another packing."""
+    """Calibrate on one seed; the achieved figures are those of a fresh sample."""
     c = calibrate("random", 2e10, 0.15, 1.0, "strain", r_min=0.008, r_max=0.012, seed=1)
-    assert c.achieved[0] == pytest.approx(2e10, rel=1e-6)
-    side = 40 * 0.02
-    pk = random_packing(Region2D.rectangle(0, 0, side, side), 0.008, 0.012, seed=7)
-    pairs = contact_pairs(pk.positions, pk.radii, 0.05 * 0.008)
-    lam, mu = network_lame(pk.positions, pk.radii, pairs, 1.0, c.kn, c.kt)
-    nu = lam / (2 * (lam + mu))
-    assert 2 * mu * (1 + nu) == pytest.approx(2e10, rel=0.05)
-    assert nu == pytest.approx(0.15, abs=0.02)
+    assert c.checked.startswith("a fresh sample")
+    assert c.achieved[0] == pytest.approx(2e10, rel=0.02)
+    assert c.achieved[1] == pytest.approx(0.15, rel=0.02)
 
 
 def test_calibrate_command():
