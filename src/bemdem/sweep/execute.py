@@ -40,12 +40,15 @@ CONNECT_TIMEOUT = 5.0
 
 class _Prepare(WorkerPlugin):
     """A worker plugin: bemdem (and numba) imported when the worker joins, before its
-    first case, and numba's threads set."""
+    first case, and numba's threads set; the embedded cluster's workers also ignore
+    Ctrl-C (SIGINT reaches the whole process group: the client stops the sweep and closes
+    the cluster)."""
 
     name = "bemdem-sweep-prepare"
 
-    def __init__(self, threads: int = 1):
+    def __init__(self, threads: int = 1, ignore_interrupt: bool = False):
         self.threads = threads
+        self.ignore_interrupt = ignore_interrupt
 
     def setup(self, worker) -> None:
         import numba
@@ -53,6 +56,11 @@ class _Prepare(WorkerPlugin):
         import bemdem.runner.pipeline  # noqa: F401
 
         numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        if self.ignore_interrupt:
+            import signal
+
+            with contextlib.suppress(ValueError):  # not the main thread
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_case(model, folder: str | None, case: str, threads: int = 1) -> dict:
@@ -181,16 +189,17 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
         c = Client(cluster)
         try:
             yield _connection(c, f"an embedded cluster of {n} worker process"
-                              f"{'es' if n != 1 else ''}", cluster.dashboard_link, threads)
+                              f"{'es' if n != 1 else ''}", cluster.dashboard_link, threads,
+                              embedded=True)
         finally:
             c.close()
     finally:
         cluster.close()
 
 
-def _connection(client, where: str, dashboard: str | None = None,
-                threads: int = 1) -> Connection:
-    client.register_plugin(_Prepare(threads))
+def _connection(client, where: str, dashboard: str | None = None, threads: int = 1,
+                embedded: bool = False) -> Connection:
+    client.register_plugin(_Prepare(threads, ignore_interrupt=embedded))
     if dashboard is None:
         with contextlib.suppress(Exception):
             dashboard = client.dashboard_link

@@ -132,7 +132,6 @@ def sweep(model: str | Path | Mapping | Any = None, vary: Mapping[str, Sequence]
         cases = expand(model, vary, seeds, zip, overrides)
         if folder is not None:
             _claim(folder)
-    display = SweepDisplay(len(cases), quiet)
     rows: dict[str, dict] = {}
     if folder is not None and resume:
         for case in cases:
@@ -140,6 +139,7 @@ def sweep(model: str | Path | Mapping | Any = None, vary: Mapping[str, Sequence]
             if row is not None:
                 rows[case.id] = row
     todo = [c for c in cases if c.id not in rows]
+    display = SweepDisplay(len(todo), quiet)
     if resume:
         display.say(f"{folder}: {len(cases) - len(todo)} of {len(cases)} cases finished, "
                     f"{len(todo)} to run")
