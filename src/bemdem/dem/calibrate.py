@@ -29,7 +29,7 @@ dependence and the measured bias are in ``docs/packings.md``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -67,6 +67,8 @@ class Calibration:
         for random packings measured by the virtual test on ``checked``)
     checked : where ``achieved`` was measured ("the lattice formulas", a fresh sample)
     notes : warnings (a very small ``kt / kn``)
+    packing : homogeneity and fabric of the calibration's sample
+        (:func:`bemdem.dem.fabric.homogeneity`; None for the lattice formulas)
     """
 
     kn: float
@@ -81,6 +83,7 @@ class Calibration:
     achieved: tuple[float, float]
     checked: str = "the lattice formulas"
     notes: tuple[str, ...] = ()
+    packing: dict | None = None
 
 
 def target_lame(E: float, nu: float, plane: str = "strain") -> tuple[float, float]:
@@ -397,9 +400,11 @@ def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str
     with ``bond_range`` > 1 (of ``radius``) bonds more than its nearest neighbours, which
     its formulas do not count: it takes the virtual test too.  A random packing's
     calibration is checked on a second sample of the same size packed with ``seed +
-    CHECK_SEED``: :attr:`Calibration.achieved` is what that sample reads, not the fit.
+    CHECK_SEED``: :attr:`Calibration.achieved` is what that sample reads, not the fit;
+    :attr:`Calibration.packing` tells how homogeneous and isotropic the first one is.
     What ``kn: auto`` in a model file and ``bemdem calibrate`` use."""
     from bemdem.dem.bonds import Bonds
+    from bemdem.dem.fabric import homogeneity
     from bemdem.dem.packing import Region2D, hexagonal_lattice, random_packing, square_lattice
 
     if kind in ("square", "hexagonal") and bond_range <= 1.0:
@@ -421,8 +426,10 @@ def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str
                                        bond_range)
             return pk.positions, pk.radii, np.column_stack([bonds.i, bonds.j])
 
-        return random_calibration(*sample(seed), E, nu, thickness, plane, kind,
-                                  check=sample(seed + CHECK_SEED), core=core)
+        first = sample(seed)
+        cal = random_calibration(*first, E, nu, thickness, plane, kind,
+                                 check=sample(seed + CHECK_SEED), core=core)
+        return replace(cal, packing=homogeneity(*first))
     if radius is None:
         raise ModelError("a lattice with a bond range above 1 needs its radius to calibrate")
     side = (40.0 if sample_diameters is None else sample_diameters) * 2 * radius
