@@ -502,7 +502,7 @@ def lab(
 @_guarded
 def sweep(
     model: Annotated[str | None, typer.Argument(
-        metavar="[MODEL]", help="Model YAML file or built-in example name (not with "
+        metavar="MODEL", help="Model YAML file or built-in example name (not with "
         "--resume).", show_default=False)] = None,
     vary: Annotated[list[str] | None, typer.Option(
         "--vary", metavar="KEY=[V1, V2, ...]",

@@ -68,7 +68,7 @@ def _claim(folder: Path) -> None:
 
 
 def sweep(model: str | Path | Mapping | Any = None, vary: Mapping[str, Sequence] | None = None,
-          seeds: int | None = None, client=None, *, zip: bool = False,  # noqa: A002
+          seeds: int | None = None, client=None, *, zip: bool = False,
           overrides: Sequence[str] | Mapping[str, Any] = (), out: Path | str | None = None,
           scheduler: str | None = None, workers: int | None = None, resume: bool = False,
           threads: int = 1, quiet: bool = True) -> pd.DataFrame:
