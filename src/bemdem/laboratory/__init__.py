@@ -19,9 +19,10 @@ whose UCS and Brazilian strength match the material's ``strength`` targets
 (:mod:`bemdem.laboratory.calibrate`).
 """
 
+from bemdem.laboratory.auto import Resolved, resolve_strengths
 from bemdem.laboratory.calibrate import StrengthCalibration, calibrate_strengths
 from bemdem.laboratory.procedure import COLUMNS, LabResult, run_lab
 from bemdem.laboratory.specimen import TESTS, Specimen, build_specimen
 
-__all__ = ["COLUMNS", "LabResult", "Specimen", "StrengthCalibration", "TESTS",
-           "build_specimen", "calibrate_strengths", "run_lab"]
+__all__ = ["COLUMNS", "LabResult", "Resolved", "Specimen", "StrengthCalibration", "TESTS",
+           "build_specimen", "calibrate_strengths", "resolve_strengths", "run_lab"]

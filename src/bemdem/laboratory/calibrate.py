@@ -7,17 +7,17 @@ targets (the material's ``strength`` block, or the ``ucs`` and ``tensile`` argum
 
 The method, and why
 -------------------
-Both bond laws are elastic and perfectly brittle, and every force in the specimen
-(bond springs, frictional contacts, the local damping) is positively homogeneous of
-degree one in the displacements.  The laboratory's platen speed and strain limit are
-proportional to the smallest bond strength.  Multiplying both strengths by a factor
-``k`` at fixed stiffness therefore multiplies every displacement and force of the run,
-step by step, by ``k``: UCS and BTS both scale by ``k`` (exact up to the change of the
-geometry with the strains, which is not small everywhere: measured within 1-3% at
-range 1 on 10-12 diameters, but for a 12-diameter Brazilian disc at range 1.5 doubling
-both strengths gave 2.54 times the BTS, probably because the flat walls' contact arc
-widens with their absolute travel, a length that does not scale).  The ratio UCS / BTS is then a
-function of ``q = c / sigma_t`` alone, and the calibration is
+Every bond law is elastic and perfectly brittle (the flat joint element by element), and
+every force in the specimen (bond springs, frictional contacts, the local damping) is
+positively homogeneous of degree one in the displacements. The laboratory's platen speed
+and strain limit are proportional to the smallest bond strength. Multiplying both
+strengths by a factor ``k`` at fixed stiffness therefore multiplies every displacement
+and force of the run, step by step, by ``k``: UCS and BTS both scale by ``k`` (exact up
+to the change of the geometry with the strains, which is not small everywhere: measured
+within 1-3% at range 1 on 10-12 diameters, but for a 12-diameter Brazilian disc at range
+1.5 doubling both strengths gave 2.54 times the BTS, probably because the flat walls'
+contact arc widens with their absolute travel, a length that does not scale). The ratio
+UCS / BTS is then a function of ``q = c / sigma_t`` alone, and the calibration is
 
 1. a 1-D root-finding of ``log R(q) = log(UCS_t / BTS_t)`` over ``log q`` in a bounded
    interval (``ratio_bounds``, default 0.5 to 20) with :func:`scipy.optimize.brentq`
@@ -56,10 +56,26 @@ from bemdem.errors import ModelError
 from bemdem.laboratory.procedure import run_lab
 from bemdem.model.load import load_model
 
-__all__ = ["StrengthCalibration", "calibrate_strengths"]
+__all__ = ["LAWS", "REACH", "StrengthCalibration", "calibrate_strengths"]
 
 #: the assumed slope d log(UCS/BTS) / d log(c/sigma_t) of the first bracketing step
 FIRST_SLOPE = 0.5
+
+#: the bond laws ``law: auto`` chooses from, simplest first
+LAWS = ("contact", "mohr_coulomb", "flat_joint")
+
+#: the largest UCS/BTS measured for each law (``benchmarks/bond_laws.py``, E 50 GPa,
+#: nu 0.2, one seed, 20 diameters) by the range it was measured at:
+#: ``{law: ((range, ratio), ...)}``
+REACH = {
+    "contact": ((1.0, 9.0), (1.3, 7.0), (1.8, 10.8)),
+    "mohr_coulomb": ((1.0, 9.0), (1.5, 11.9), (1.8, 13.7)),
+    "flat_joint": ((1.0, 12.1), (1.2, 22.3), (1.5, 18.2), (1.8, 24.8)),
+}
+
+#: the bond friction angle ``law: auto`` gives the laws that use one when the model gives
+#: none (the angle of the measured reach), degrees
+AUTO_FRICTION_ANGLE = 45.0
 
 
 @dataclass
@@ -207,6 +223,12 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
     mat_name = m.subdomains[subdomain].material
     block = m.materials[mat_name].strength
     ucs_t, bts_t = _targets(mat_name, block, ucs, tensile)
+    if spec.law == "auto":
+        return _auto_law(m, subdomain, prefix, spec, ucs_t, bts_t, mat_name,
+                         dict(seeds=seeds, width=width, tolerance=tolerance,
+                              max_evaluations=max_evaluations, out=out,
+                              ratio_bounds=ratio_bounds, threads=threads,
+                              progress=progress))
     seeds = tuple(int(s) for s in seeds)
     lo_q, hi_q = (float(b) for b in ratio_bounds)
     for name, val, ok in (("seeds", seeds, len(seeds) >= 1),
@@ -219,7 +241,7 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
     search = _Search(m, subdomain, prefix, ucs_t, bts_t, seeds, width, threads, tolerance,
                      max_evaluations, progress, (lo_q, hi_q))
     # starting point: the model's strengths, else BTS-sized bonds at c = 3 sigma_t
-    if spec.tensile_strength is not None and spec.shear_strength is not None:
+    if all(v not in (None, "auto") for v in (spec.tensile_strength, spec.shear_strength)):
         search.scale = float(spec.tensile_strength)
         q0 = float(np.clip(spec.shear_strength / spec.tensile_strength, lo_q, hi_q))
     else:
@@ -237,6 +259,49 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
         path.write_text(json.dumps(result.to_dict(), indent=2) + "\n")
         result.files = [path]
     return result
+
+
+def _reach(law: str, bond_range: float) -> float:
+    """The largest UCS/BTS measured for ``law`` at ``bond_range`` or below (0: none)."""
+    return max((r for rng, r in REACH[law] if rng <= bond_range + 1e-9), default=0.0)
+
+
+def _candidates(spec, ratio: float) -> list[dict]:
+    """The laws ``law: auto`` tries, simplest first: those of :data:`LAWS` whose measured
+    reach (:data:`REACH`) at the subdomain's range comes within a fifth of the target
+    ``ratio`` (the last law always), with :data:`AUTO_FRICTION_ANGLE` where the model
+    gives no friction angle."""
+    out = []
+    for law in LAWS:
+        if _reach(law, float(spec.range)) >= 0.8 * ratio or law == LAWS[-1]:
+            opts = {"law": law}
+            if law != "contact" and spec.friction_angle == 0:
+                opts["friction_angle"] = AUTO_FRICTION_ANGLE
+            out.append(opts)
+    return out
+
+
+def _auto_law(m, subdomain, prefix, spec, ucs_t, bts_t, mat_name, options
+              ) -> StrengthCalibration:
+    """``law: auto``: the calibration of the first candidate law (:func:`_candidates`)
+    that reaches the targets; refused with every candidate's reach when none does."""
+    refusals = []
+    for opts in _candidates(spec, ucs_t / bts_t):
+        trial = load_model(m, {f"{prefix}.{k}": v for k, v in opts.items()})
+        try:
+            return calibrate_strengths(trial, subdomain, ucs=ucs_t, tensile=bts_t, **options)
+        except ModelError as exc:
+            if not hasattr(exc, "reachable"):
+                raise
+            refusals.append(f"{opts['law']} UCS/BTS {exc.reachable[0]:.3g} to "
+                            f"{exc.reachable[1]:.3g}")
+    err = ModelError(
+        f"{prefix}.law: auto: no bond law reaches the target UCS/BTS = {ucs_t / bts_t:.3g} "
+        f"of materials.{mat_name}.strength at bonds.range {float(spec.range):g} "
+        f"({'; '.join(refusals)}); a larger bonds.range raises the ratio "
+        "(docs/bond_laws.md)")
+    err.reachable = None
+    raise err
 
 
 def _targets(mat_name: str, block, ucs, tensile) -> tuple[float, float]:
@@ -458,14 +523,14 @@ class _Search:
                         for r in sorted(self.history, key=lambda r: r["ratio_c_t"]))
         where = (f"bonds.law: {law}, bonds.range: {rng:g}"
                  + (f", bonds.friction_angle: {spec.friction_angle:g}"
-                    if law == "mohr_coulomb" else ""))
+                    if law != "contact" else ""))
         if r_t > reachable[1]:
             hint = ("a higher ratio needs "
-                    + ("bonds.law: mohr_coulomb with a bonds.friction_angle and "
-                       if law == "contact" else "a larger bonds.friction_angle or ")
+                    + ("bonds.law: flat_joint (or auto) or "
+                       if law != "flat_joint" else "")
                     + "a larger bonds.range (docs/bond_laws.md: the contact law at range "
-                    "1.0 reaches UCS/BTS about 9; mohr_coulomb at range 1.8 about 11 to "
-                    "14 with nu 0.2); a smaller nu (a larger kt / kn) raises it too")
+                    "1.0 reaches UCS/BTS about 9, mohr_coulomb at range 1.8 about 14, "
+                    "flat_joint about 12 at range 1.0 and 22 at 1.2, with nu 0.2)")
         else:
             hint = "a lower ratio needs a smaller bonds.range or the contact law"
         err = ModelError(
@@ -486,8 +551,11 @@ class _Search:
         s_best, c_best = best["sigma_t"], best["c"]
         bonds = {"law": law, "range": rng, "tensile_strength": float(f"{s_best:.4g}"),
                  "shear_strength": float(f"{c_best:.4g}")}
-        if law == "mohr_coulomb":
+        if law != "contact":
             bonds["friction_angle"] = float(spec.friction_angle)
+        if law == "flat_joint":
+            bonds["elements"] = int(spec.elements)
+            bonds["width"] = float(spec.width)
         if not self.met(best):
             self.notes.append(f"not converged within {self.max_evaluations} evaluations: the "
                               f"best is {100 * best['ucs']['error']:+.1f}% (UCS), "

@@ -165,7 +165,8 @@ def run_lab(test: str, model, subdomain: str, *, out: str | Path | None = None,
         in plane strain ``nu = nu' / (1 + nu')``, ``E = E' (1 - nu^2)`` from the
         measured in-plane ``E'``, ``nu'``), fitted between 10% and 50% of the peak load
         (the deviator in biaxial); none for brazilian.  ``crack_initiation`` is defined
-        in :func:`bemdem.laboratory.analysis.crack_initiation`.
+        in :func:`bemdem.laboratory.analysis.crack_initiation`.  ``auto`` bond laws and
+        strengths are calibrated first (:func:`bemdem.laboratory.resolve_strengths`).
 
     Raises
     ------
@@ -193,6 +194,11 @@ def run_lab(test: str, model, subdomain: str, *, out: str | Path | None = None,
         if not ok:
             raise ModelError(f"--{name.replace('_', '-')}: out of range (got {val})")
     m = model if isinstance(model, Model) and not overrides else load_model(model, overrides)
+    if any(sub.bonds_spec() is not None and sub.bonds_spec().calibrated
+           for sub in m.subdomains.values()):
+        from bemdem.laboratory.auto import resolve_strengths  # it runs this module's tests
+
+        m = resolve_strengths(m, threads=threads).model
     import numba
 
     before = numba.get_num_threads()

@@ -185,6 +185,13 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
     """
     mat = model.materials[material]
     notes: list[str] = []
+    if bs.calibrated:
+        keys = [k for k in ("law", "tensile_strength", "shear_strength")
+                if getattr(bs, k) == "auto"]
+        raise ModelError(
+            f"{label}.bonds.{keys[0]}: auto is calibrated by the laboratory before the "
+            "model is built (bemdem run, check and lab do it; from Python, "
+            "bemdem.laboratory.resolve_strengths(model))")
     try:
         if pk_spec.kind == "square":
             radius = float(pk_spec.radius)

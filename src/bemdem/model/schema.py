@@ -125,6 +125,15 @@ class StrengthSpec(_Strict):
         default=None, gt=0, lt=90,
         description="Macroscopic friction angle, degrees (0 to 90), optional; recorded, "
         "not yet calibrated.")
+    seeds: int = Field(
+        default=3, ge=1, le=20,
+        description="Packing seeds the calibration of `auto` bonds averages over.")
+    width: Number = Field(
+        default=20.0, ge=4.0,
+        description="Width of the calibration's specimens, in mean particle diameters.")
+    tolerance: Number = Field(
+        default=0.05, gt=0.0, lt=1.0,
+        description="Largest relative error of the calibrated UCS and Brazilian strength.")
 
     @model_validator(mode="after")
     def _ordered(self) -> StrengthSpec:
@@ -440,6 +449,10 @@ class BemSubdomain(_Strict):
         _raise_problems("BemSubdomain", problems)
         return self
 
+    def bonds_spec(self) -> None:
+        """A BEM region has no bonds."""
+        return None
+
     def edge_names(self) -> set[str]:
         """All edge names over the subdomain's curves.
 
@@ -545,8 +558,10 @@ class BondSpec(_Strict):
     that carry force and moment and break one by one by the Mohr-Coulomb criterion,
     broken faces still resisting closure (Potyondy 2012)."""
 
-    law: Literal["contact", "mohr_coulomb", "flat_joint"] = Field(
-        default="contact", description="Bond law: contact, mohr_coulomb or flat_joint.")
+    law: Literal["contact", "mohr_coulomb", "flat_joint", "auto"] = Field(
+        default="contact",
+        description="Bond law: contact, mohr_coulomb, flat_joint, or auto (the simplest "
+        "that reaches the material's strength).")
     elements: int = Field(
         default=4, ge=1, le=16,
         description="Elements per bond face (law: flat_joint).")
@@ -556,8 +571,12 @@ class BondSpec(_Strict):
 
     kn: Number | Literal["auto"] = Field(default="auto", description="Normal stiffness, N/m.")
     kt: Number | Literal["auto"] = Field(default="auto", description="Tangential, N/m.")
-    tensile_strength: Number | None = Field(default=None, gt=0, description="Pa, or null.")
-    shear_strength: Number | None = Field(default=None, gt=0, description="Pa, or null.")
+    tensile_strength: Number | Literal["auto"] | None = Field(
+        default=None, description="Pa, null (never breaks) or auto (calibrated to the "
+        "material's strength).")
+    shear_strength: Number | Literal["auto"] | None = Field(
+        default=None, description="Pa, null (never breaks) or auto (calibrated to the "
+        "material's strength).")
     friction: Number = Field(default=0.5, ge=0, description="Coulomb coefficient.")
     tolerance: Number | None = Field(
         default=None, ge=0,
@@ -594,6 +613,19 @@ class BondSpec(_Strict):
         if value != "auto" and not value > 0:
             raise ValueError("must be positive or `auto`")
         return value
+
+    @field_validator("tensile_strength", "shear_strength")
+    @classmethod
+    def _strength(cls, value: Any) -> Any:
+        if value is not None and value != "auto" and not value > 0:
+            raise ValueError("must be positive, null or `auto`")
+        return value
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the law or a strength is ``auto`` (calibrated to the material's
+        strength by the laboratory before a run)."""
+        return "auto" in (self.law, self.tensile_strength, self.shear_strength)
 
 
 class DampingSpec(_Strict):
@@ -661,6 +693,10 @@ class DemSubdomain(_Strict):
 
     def edge_names(self) -> set[str]:
         return set(self.region.edge_names())
+
+    def bonds_spec(self) -> BondSpec:
+        """The discs' bonds."""
+        return self.bonds
 
 
 class DemPartSpec(_Strict):
@@ -782,6 +818,10 @@ class DemFemSubdomain(_Strict):
                         _unknown_edges(self.conditions, names, "neither mesh has an edge")
                         + _duplicate_conditions(self.conditions, names))
         return self
+
+    def bonds_spec(self) -> BondSpec:
+        """The discs' bonds."""
+        return self.dem.bonds
 
     def edge_names(self) -> set[str]:
         names = set(self.fem.edge_names()) | set(self.dem.region.edge_names())
@@ -1063,7 +1103,7 @@ class Model(_Strict):
     @model_validator(mode="after")
     def _check(self) -> Model:
         problems = (self._material_problems() + self._reference_problems()
-                    + self._interface_problems())
+                    + self._interface_problems() + self._strength_problems())
         _raise_problems("Model", problems)
         return self
 
@@ -1093,6 +1133,22 @@ class Model(_Strict):
                         sub.material,
                     )
                 )
+        return problems
+
+    def _strength_problems(self) -> list[InitErrorDetails]:
+        """``auto`` bond strengths or law need the material's ``strength`` targets."""
+        problems: list[InitErrorDetails] = []
+        for sub_name, sub in self.subdomains.items():
+            bonds = sub.bonds_spec()
+            mat = self.materials.get(sub.material)
+            if bonds is None or mat is None or not bonds.calibrated or mat.strength:
+                continue
+            keys = [k for k in ("law", "tensile_strength", "shear_strength")
+                    if getattr(bonds, k) == "auto"]
+            problems.append(_problem(
+                ("materials", sub.material, "strength"),
+                f"missing: subdomain {sub_name!r} has bonds.{', bonds.'.join(keys)}: auto, "
+                "calibrated to the rock's {ucs: Pa, tensile: Pa} given here", None))
         return problems
 
     def _reference_problems(self) -> list[InitErrorDetails]:

@@ -488,13 +488,17 @@ def check_out(folder) -> Path:
 
 def check_model(model: Model, force: bool = False) -> list[str]:
     """Validate what the schema cannot, with the run's own build sequence (:func:`build`):
-    geometry, in-situ stress, memory (``force``: go on past the machine's), supports, the
-    solving sequence, probes.  Returns notes."""
+    ``auto`` bonds calibrated as the run calibrates them (and cached for it), geometry,
+    in-situ stress, memory (``force``: go on past the machine's), supports, the solving
+    sequence, probes.  Returns notes."""
     from bemdem.coupling import solving_sequence_of
+    from bemdem.laboratory.auto import resolve_strengths
     from bemdem.runner.coupled import build_partners
 
+    resolved = resolve_strengths(model)
+    model = resolved.model
     built = build(model, force)
-    notes = []
+    notes = list(resolved.notes)
     for name, obj in built.subdomains().items():
         notes += [f"subdomain '{name}': {n}" for n in kind_of(obj).describe(obj)]
     notes += built.notes

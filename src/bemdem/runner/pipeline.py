@@ -19,6 +19,7 @@ import numpy as np
 from bemdem import __version__
 from bemdem.dem.driver import History
 from bemdem.errors import BemdemError, ModelError
+from bemdem.laboratory.auto import resolve_strengths
 from bemdem.model.build import require_supported
 from bemdem.model.schema import Model
 from bemdem.runner import events as ev
@@ -95,7 +96,18 @@ class RunContext:
 
 
 def build_phase(ctx: RunContext) -> None:
-    """Meshes, packings, the overlap and the probes' owners."""
+    """``auto`` bond laws and strengths calibrated (or read from the cache), then meshes,
+    packings, the overlap and the probes' owners."""
+    if any(sub.bonds_spec() is not None and sub.bonds_spec().calibrated
+           for sub in ctx.model.subdomains.values()):
+        with ctx.report.phase("calibrate", "calibrating the bonds' strengths"):
+            resolved = resolve_strengths(ctx.model)
+        ctx.model = resolved.model
+        ctx.summary["notes"] += resolved.notes
+        ctx.summary["calibration"] = {
+            name: {"cached": resolved.cached[name], "bonds": cal["bonds"],
+                   "target": cal["target"], "achieved": cal["achieved"]}
+            for name, cal in resolved.calibrations.items()}
     with ctx.report.phase("build", "building meshes and packings"):
         ctx.built = build(ctx.model, ctx.force)
     ctx.summary["notes"] += ctx.built.notes

@@ -69,7 +69,7 @@ def test_an_unreachable_ratio_is_refused_with_the_reachable_range():
                             ratio_bounds=(1.0, 10.0), max_evaluations=4, threads=1)
     msg = str(err.value)
     assert "materials.rock.strength" in msg and "UCS/BTS from" in msg
-    assert "bonds.law: mohr_coulomb" in msg and "bonds.range" in msg
+    assert "bonds.law: flat_joint" in msg and "bonds.range" in msg
     low, high = err.value.reachable
     assert 1 < low <= high < 40 and f"to {high:.3g} over c/sigma_t in [1, 10]" in msg
     assert len(err.value.history) <= 4
