@@ -10,9 +10,9 @@ import pytest
 
 from bemdem import load_model
 from bemdem.errors import ModelError
+from bemdem.laboratory import auto as auto_module
 from bemdem.laboratory import calibrate as cal_module
 from bemdem.laboratory import resolve_strengths, run_lab
-from bemdem.laboratory import auto as auto_module
 from bemdem.model.build_dem import build_dem
 from bemdem.runner.build import check_model
 
