@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ElasticFit", "brazilian_strength", "crack_initiation", "elastic_fit",
+__all__ = ["ElasticFit", "brazilian_strength", "crack_initiation", "elastic_fit", "elastic_window",
            "in_plane_to_material", "peak_index", "relative_difference"]
 
 #: elastic window: the pre-peak part of the curve between these fractions of the peak
 ELASTIC_WINDOW = (0.1, 0.5)
+
+#: the elastic window's top is never put below this fraction of the peak load
+SHORTEST_WINDOW = 0.2
 
 #: crack initiation: broken bonds first reach this fraction of those broken at the peak
 CRACK_FRACTION = 0.01
@@ -77,6 +80,24 @@ class ElasticFit(dict):
     """The elastic constants of a curve (a dict for ``lab.json``): ``E``, ``nu`` (the
     material's), ``E_plane``, ``nu_plane`` (in plane), ``window`` (stress fractions),
     ``points`` (records used), ``stress_range`` (Pa, the fitted load range)."""
+
+
+def elastic_window(load: np.ndarray, ci_index: int | None, peak: int,
+                   window: tuple[float, float] = ELASTIC_WINDOW,
+                   shortest: float = SHORTEST_WINDOW) -> tuple[float, float]:
+    """The part of a curve that is linear elastic, as fractions of the peak load: from
+    ``window[0]`` to ``window[1]``, or to the crack initiation (the record
+    ``ci_index``, see :func:`crack_initiation`) when it comes earlier, but not below
+    ``shortest``.  Above the crack initiation the bonds breaking soften the curve, the
+    lateral strain above all (Martin & Chandler 1994 mark the crack initiation as the
+    end of its linear part), so that a fit through it reads a lower E and a higher nu
+    than the rock's; ISRM's "average modulus of the linear portion" (Bieniawski &
+    Bernede 1979) takes the linear part only."""
+    load = np.asarray(load, float)
+    top = window[1]
+    if ci_index is not None and load[peak] > 0:
+        top = min(top, max(float(load[ci_index] / load[peak]), shortest))
+    return (window[0], top)
 
 
 def elastic_fit(load: np.ndarray, axial: np.ndarray, lateral: np.ndarray | None,

@@ -163,8 +163,10 @@ def run_lab(test: str, model, subdomain: str, *, out: str | Path | None = None,
         ``2 P / (pi D t)`` (brazilian, ``P`` the platen force at the peak).  ``E`` and
         ``nu`` are the material's (see :func:`bemdem.laboratory.analysis.in_plane_to_material`:
         in plane strain ``nu = nu' / (1 + nu')``, ``E = E' (1 - nu^2)`` from the
-        measured in-plane ``E'``, ``nu'``), fitted between 10% and 50% of the peak load
-        (the deviator in biaxial); none for brazilian.  ``crack_initiation`` is defined
+        measured in-plane ``E'``, ``nu'``), fitted over the linear part of the curve,
+        from 10% of the peak load (the deviator in biaxial) to 50% or the crack
+        initiation if earlier (:func:`bemdem.laboratory.analysis.elastic_window`); none
+        for brazilian.  ``crack_initiation`` is defined
         in :func:`bemdem.laboratory.analysis.crack_initiation`.  ``auto`` bond laws and
         strengths are calibrated first (:func:`bemdem.laboratory.resolve_strengths`).
 
@@ -380,11 +382,13 @@ def _summarise(test, model, spec, curve, peak, reason, sign, stress0, p_conf, le
         load = sign * (sa - stress0)
         peak_stress = float(sign * sa[peak])
         ci_load = sign * sa
-        fit = A.elastic_fit(load, sign * ea, sign * el, peak, model.plane)
+        window = A.elastic_window(load, A.crack_initiation(ci_load, broken - broken0,
+                                                           peak)["index"], peak)
+        fit = A.elastic_fit(load, sign * ea, sign * el, peak, model.plane, window)
         gs = curve["gauge_axial_stress"].to_numpy()
         inner = A.elastic_fit(load, sign * curve["gauge_axial_strain"].to_numpy(),
                               sign * curve["gauge_lateral_strain"].to_numpy(), peak,
-                              model.plane, stress=sign * (gs - gs[0]))
+                              model.plane, window, stress=sign * (gs - gs[0]))
     if fit.get("window"):
         # bonds already broken at the top of the elastic window: a fit through damage
         top = np.flatnonzero(load[: peak + 1] <= fit["window"][1] * load[peak])

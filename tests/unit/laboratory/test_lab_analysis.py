@@ -54,3 +54,27 @@ def test_crack_initiation_is_the_first_record_past_one_percent_of_the_peak_count
 def test_relative_difference():
     assert A.relative_difference(-1.0, -1.02) == pytest.approx(0.02 / 1.01)
     assert A.relative_difference(0.0, 0.0) == 0.0
+
+
+def test_the_elastic_window_ends_at_the_crack_initiation():
+    """Linear (E', nu') up to 30% of the peak where bonds start to break, softer and
+    dilating above: the window stops at the crack initiation and reads E', nu' exactly;
+    the fixed 10-50% window reads a softer, more dilatant rock."""
+    E2, nu2, peak_load = 4e10, 0.25, 1e8
+    load = np.linspace(0, peak_load, 501)
+    knee = 0.3 * peak_load
+    eps = np.where(load <= knee, load / E2, knee / E2 + 2 * (load - knee) / E2)
+    lat = -nu2 * np.minimum(load, knee) / E2 - 1.5 * np.maximum(load - knee, 0) / E2
+    broken = np.where(load < knee, 0, 10 + (load - knee) / peak_load * 1000).astype(int)
+    peak = len(load) - 1
+    ci = A.crack_initiation(load, broken, peak)
+    window = A.elastic_window(load, ci["index"], peak)
+    assert window[0] == 0.1 and window[1] == pytest.approx(0.3, abs=0.01)
+    fit = A.elastic_fit(load, eps, lat, peak, "stress", window)
+    assert fit["E_plane"] == pytest.approx(E2, rel=1e-9)
+    assert fit["nu_plane"] == pytest.approx(nu2, rel=1e-9)
+    wide = A.elastic_fit(load, eps, lat, peak, "stress")
+    assert wide["E_plane"] < 0.8 * E2 and wide["nu_plane"] > 1.5 * nu2
+    # no crack before the peak: the whole window; a very early one: not below 20%
+    assert A.elastic_window(load, None, peak) == A.ELASTIC_WINDOW
+    assert A.elastic_window(load, 10, peak)[1] == A.SHORTEST_WINDOW
