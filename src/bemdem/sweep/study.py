@@ -67,6 +67,22 @@ def _claim(folder: Path) -> None:
                          "empty one")
 
 
+def _saved_cases(folder: Path | None):
+    """``(data, vary, seeds, zip, cases)`` of the sweep saved in ``folder``, its cases
+    expanded again and checked against the ids saved."""
+    if folder is None:
+        raise ModelError("resume: give the sweep's folder (out=... / --resume DIR)")
+    spec = _read_spec(folder)
+    data, vary = spec["model"], spec.get("vary") or {}
+    seeds, zip_ = spec.get("seeds"), bool(spec.get("zip"))
+    cases = expand(data, vary, seeds, zip_)
+    if [c.get("id") for c in spec.get("cases") or []] != [c.id for c in cases]:
+        raise ModelError(f"--resume {folder}: the cases resolve to other models than those "
+                         f"saved in {SPEC} (another bemdem version?); start a new sweep in "
+                         "another folder")
+    return data, vary, seeds, zip_, cases
+
+
 def sweep(model: str | Path | Mapping | Any = None, vary: Mapping[str, Sequence] | None = None,
           seeds: int | None = None, client=None, *, zip: bool = False,
           overrides: Sequence[str] | Mapping[str, Any] = (), out: Path | str | None = None,
@@ -113,20 +129,10 @@ def sweep(model: str | Path | Mapping | Any = None, vary: Mapping[str, Sequence]
     """
     folder = None if out is None else Path(out).resolve()
     if resume:
-        if folder is None:
-            raise ModelError("resume: give the sweep's folder (out=... / --resume DIR)")
         if model is not None or vary or seeds is not None or overrides or zip:
             raise ModelError("--resume DIR continues the sweep saved in DIR: give no MODEL, "
                              "--vary, --seeds, --zip or --set")
-        spec = _read_spec(folder)
-        data, vary, seeds, zip = spec["model"], spec.get("vary") or {}, spec.get("seeds"), \
-            bool(spec.get("zip"))
-        cases = expand(data, vary, seeds, zip)
-        saved = [c.get("id") for c in spec.get("cases") or []]
-        if saved != [c.id for c in cases]:
-            raise ModelError(f"--resume {folder}: the cases resolve to other models than "
-                             f"those saved in {SPEC} (another bemdem version?); start a "
-                             "new sweep in another folder")
+        data, vary, seeds, zip, cases = _saved_cases(folder)
     else:
         data = base_data(model, overrides)
         cases = expand(model, vary, seeds, zip, overrides)
