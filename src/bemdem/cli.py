@@ -500,6 +500,60 @@ def lab(
 
 @app.command()
 @_guarded
+def envelope(
+    model: Annotated[str, typer.Argument(metavar="MODEL",
+                                         help="Model YAML file or built-in example name.")],
+    subdomain: Annotated[str, typer.Option(
+        "--subdomain", metavar="NAME", help="The dem or dem_fem subdomain tested.")],
+    confinements: Annotated[str | None, typer.Option(
+        "--confinements", metavar="P1,P2,...",
+        help="Confinements sigma_3, Pa (default 5%, 10% and 20% of the measured UCS).",
+        show_default=False)] = None,
+    seeds: Annotated[int, typer.Option(help="Packing seeds 1..N, each tested.")] = 1,
+    width: Annotated[float, typer.Option(help="Specimen width, diameters.")] = 20.0,
+    set_: SetOpt = None,
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", metavar="DIR", help="Output folder (default: ./bemdem-out/<model "
+        "name>-envelope).", show_default=False)] = None,
+) -> None:
+    """Biaxial tests at several confinements: the Mohr-Coulomb friction angle and
+    cohesion and the Hoek-Brown m_i of a subdomain's bonded material (envelope.json,
+    envelope.png)."""
+    from bemdem.errors import ModelError
+    from bemdem.laboratory import strength_envelope
+    from bemdem.model.load import load_model
+
+    levels = None
+    if confinements is not None:
+        try:
+            levels = [float(v) for v in confinements.split(",") if v.strip()]
+        except ValueError:
+            raise ModelError(f"--confinements: comma-separated pressures in Pa (got "
+                             f"{confinements!r})") from None
+    if seeds < 1:
+        raise ModelError(f"--seeds must be at least 1 (got {seeds})")
+    m = load_model(model, set_ or ())
+    target = out_dir if out_dir is not None else Path("bemdem-out") / f"{m.name}-envelope"
+    env = strength_envelope(m, subdomain, confinements=levels,
+                            seeds=tuple(range(1, seeds + 1)), width=width, out=target)
+    table = Table(title=f"strength envelope of {subdomain!r} ({len(env.sigma_3)} tests)")
+    table.add_column("sigma_3 (MPa)")
+    table.add_column("sigma_1 (MPa)")
+    table.add_column("seed")
+    table.add_column("status")
+    for s3, s1, seed, st in zip(env.sigma_3, env.sigma_1, env.seeds, env.statuses,
+                                strict=True):
+        table.add_row(Text(f"{s3 / 1e6:.4g}"), Text(f"{s1 / 1e6:.4g}"), Text(str(seed)),
+                      Text(st))
+    out.print(table)
+    out.print(Text(f"Mohr-Coulomb: friction angle {env.friction_angle:.1f} degrees, cohesion "
+                   f"{env.cohesion / 1e6:.4g} MPa; Hoek-Brown: m_i {env.m_i:.3g}, sigma_ci "
+                   f"{env.sigma_ci / 1e6:.4g} MPa"), soft_wrap=True)
+    out.print(Text(f"outputs in {target}"), soft_wrap=True)
+
+
+@app.command()
+@_guarded
 def sweep(
     model: Annotated[str | None, typer.Argument(
         metavar="MODEL", help="Model YAML file or built-in example name (not with "

@@ -21,8 +21,15 @@ whose UCS and Brazilian strength match the material's ``strength`` targets
 
 from bemdem.laboratory.auto import Resolved, resolve_strengths
 from bemdem.laboratory.calibrate import StrengthCalibration, calibrate_strengths
+from bemdem.laboratory.envelope import (
+    Envelope,
+    fit_hoek_brown,
+    fit_mohr_coulomb,
+    strength_envelope,
+)
 from bemdem.laboratory.procedure import COLUMNS, LabResult, run_lab
 from bemdem.laboratory.specimen import TESTS, Specimen, build_specimen
 
-__all__ = ["COLUMNS", "LabResult", "Resolved", "Specimen", "StrengthCalibration", "TESTS",
-           "build_specimen", "calibrate_strengths", "resolve_strengths", "run_lab"]
+__all__ = ["COLUMNS", "Envelope", "LabResult", "Resolved", "Specimen", "StrengthCalibration",
+           "TESTS", "build_specimen", "calibrate_strengths", "fit_hoek_brown",
+           "fit_mohr_coulomb", "resolve_strengths", "run_lab", "strength_envelope"]

@@ -315,3 +315,13 @@ def test_calibrate_strengths_needs_model_and_subdomain(cli):
     result = cli.invoke(app, ["calibrate", "kirsch", "--subdomain", "rock"])
     assert result.exit_code == 2 and "dem or dem_fem subdomain" in result.stderr
     no_traceback(result)
+
+
+def test_envelope_refuses_bad_confinements_and_subdomains(cli):
+    result = cli.invoke(app, ["envelope", "dem_block", "--subdomain", "block",
+                              "--confinements", "1e6,abc"])
+    assert result.exit_code == 2 and "--confinements" in result.stderr
+    no_traceback(result)
+    result = cli.invoke(app, ["envelope", "kirsch", "--subdomain", "rock"])
+    assert result.exit_code == 2 and "dem or dem_fem subdomain" in result.stderr
+    no_traceback(result)
