@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time as _time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -169,7 +170,8 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                         out: str | Path | None = None,
                         ratio_bounds: tuple[float, float] = (0.5, 20.0),
                         threads: int | None = None,
-                        progress: Callable[[dict], None] | None = None
+                        progress: Callable[[dict], None] | None = None,
+                        workers: int | None = None, client=None
                         ) -> StrengthCalibration:
     """Find the bonds' tensile and shear strengths that give a rock's UCS and BTS.
 
@@ -201,6 +203,14 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
         Numba threads of each laboratory run (see :func:`run_lab`).
     progress : callable, optional
         Called with each evaluation's record (a dict as in ``history``).
+    workers : int, optional
+        Worker processes of an embedded Dask cluster that runs each evaluation's
+        ``2 len(seeds)`` tests side by side (one numba thread each); default one per
+        core when there are several seeds, else none (the tests run here, one after the
+        other).  ``1`` runs them here too.
+    client : distributed.Client, optional
+        An existing Dask client to run the tests on instead (``workers`` is then
+        ignored).
 
     Returns
     -------
@@ -228,7 +238,7 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                          dict(seeds=seeds, width=width, tolerance=tolerance,
                               max_evaluations=max_evaluations, out=out,
                               ratio_bounds=ratio_bounds, threads=threads,
-                              progress=progress))
+                              progress=progress, workers=workers, client=client))
     seeds = tuple(int(s) for s in seeds)
     lo_q, hi_q = (float(b) for b in ratio_bounds)
     for name, val, ok in (("seeds", seeds, len(seeds) >= 1),
@@ -238,8 +248,18 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                           ("ratio_bounds", ratio_bounds, 0 < lo_q < hi_q)):
         if not ok:
             raise ModelError(f"{name}: out of range (got {val})")
+    n = (os.cpu_count() or 1) if workers is None and len(seeds) > 1 else (workers or 1)
+    if client is None and n > 1:
+        from bemdem.sweep.execute import connect
+
+        with connect(workers=n) as conn:
+            return calibrate_strengths(
+                m, subdomain, ucs=ucs_t, tensile=bts_t, seeds=seeds, width=width,
+                tolerance=tolerance, max_evaluations=max_evaluations, out=out,
+                ratio_bounds=ratio_bounds, threads=1, progress=progress, client=conn.client)
     search = _Search(m, subdomain, prefix, ucs_t, bts_t, seeds, width, threads, tolerance,
                      max_evaluations, progress, (lo_q, hi_q))
+    search.client = client
     # starting point: the model's strengths, else BTS-sized bonds at c = 3 sigma_t
     if all(v not in (None, "auto") for v in (spec.tensile_strength, spec.shear_strength)):
         search.scale = float(spec.tensile_strength)
@@ -324,6 +344,39 @@ def _targets(mat_name: str, block, ucs, tensile) -> tuple[float, float]:
     return ucs_t, bts_t
 
 
+def lab_test(test: str, model, subdomain: str, width: float, seed: int,
+             threads: int | None) -> dict:
+    """One laboratory test of a calibration, rerun at half the platen speed if unbalanced,
+    and to three times the strain limit if a UCS test found no peak (a wide range
+    strengthens past the default 20 reference strains; the longer run keeps the scaling).
+
+    Returns
+    -------
+    dict
+        ``peak`` (Pa), ``status``, ``E``, ``nu`` (None for a Brazilian test), ``runs``
+        (lab runs, reruns included) and ``notes`` (one per rerun): plain values, so that
+        the test runs on a Dask worker as well.
+    """
+    opts = {"width": width, "seed": seed, "threads": threads}
+    sigma = _bonds_key(model, subdomain)[1].tensile_strength
+    res = run_lab(test, model, subdomain, **opts)
+    runs, notes = 1, []
+    if res.status == "unbalanced":
+        notes.append(f"{test} seed {seed} sigma_t {sigma:.4g}: unbalanced, rerun at half "
+                     "the platen speed")
+        opts["transits"] = 80.0
+        res = run_lab(test, model, subdomain, **opts)
+        runs += 1
+    if res.status == "no_peak" and test == "ucs":
+        limit = 60.0 * res.summary["loading_rate"]["reference_strain"]
+        notes.append(f"ucs seed {seed} sigma_t {sigma:.4g}: no peak within the strain "
+                     f"limit, rerun to {limit:.3g}")
+        res = run_lab(test, model, subdomain, strain_limit=limit, **opts)
+        runs += 1
+    return {"peak": float(res.peak_stress), "status": res.status, "E": res.E, "nu": res.nu,
+            "runs": runs, "notes": notes}
+
+
 class _Search:
     """The calibration's search: lab evaluations at a ratio ``q = c / sigma_t`` and a scale
     ``sigma_t``, the root of ``log(UCS/BTS / target)`` in ``log q``, then the scaling.
@@ -347,49 +400,34 @@ class _Search:
         self.runs = 0
         self.cache: dict[float, dict] = {}
         self.scale = 0.0
-
-    def _sigma(self, mm):
-        return _bonds_key(mm, self.subdomain)[1].tensile_strength
-
-    def lab(self, test, mm, seed):
-        """One lab test, rerun slower if unbalanced and longer if a UCS has no peak."""
-        opts = {"width": self.width, "seed": seed, "threads": self.threads}
-        res = run_lab(test, mm, self.subdomain, **opts)
-        self.runs += 1
-        if res.status == "unbalanced":
-            # too fast for this specimen: once more at half the speed
-            self.notes.append(f"{test} seed {seed} sigma_t {self._sigma(mm):.4g}: unbalanced, "
-                              f"rerun at half the platen speed")
-            opts["transits"] = 80.0
-            res = run_lab(test, mm, self.subdomain, **opts)
-            self.runs += 1
-        if res.status == "no_peak" and test == "ucs":
-            # a wide range strengthens past the default strain limit (20 reference
-            # strains): once more to three times it, which keeps the scaling
-            limit = 60.0 * res.summary["loading_rate"]["reference_strain"]
-            self.notes.append(f"ucs seed {seed} sigma_t {self._sigma(mm):.4g}: no peak "
-                              f"within the strain limit, rerun to {limit:.3g}")
-            res = run_lab(test, mm, self.subdomain, strain_limit=limit, **opts)
-            self.runs += 1
-        return res
+        self.client = None
 
     def evaluate(self, q: float) -> dict:
-        """UCS and BTS (mean over the seeds) at ratio ``q`` and the current scale."""
+        """UCS and BTS (mean over the seeds) at ratio ``q`` and the current scale, the
+        tests run by :func:`lab_test` (on the Dask client when there is one)."""
         if len(self.history) >= self.max_evaluations:
             raise _Budget
         s = self.scale
         c = q * s
         mm = load_model(self.m, {f"{self.prefix}.tensile_strength": s,
                                  f"{self.prefix}.shear_strength": c})
+        tasks = [(test, seed) for seed in self.seeds for test in ("ucs", "brazilian")]
+        args = [(test, mm, self.subdomain, self.width, seed, self.threads)
+                for test, seed in tasks]
+        if self.client is None:
+            outs = [lab_test(*a) for a in args]
+        else:
+            outs = self.client.gather(self.client.map(lab_test, *zip(*args, strict=True),
+                                                      pure=False))
         u, b, statuses, E, nu = [], [], [], [], []
-        for seed in self.seeds:
-            ru, rb = self.lab("ucs", mm, seed), self.lab("brazilian", mm, seed)
-            u.append(ru.peak_stress)
-            b.append(rb.peak_stress)
-            statuses += [ru.status, rb.status]
-            if ru.E is not None:
-                E.append(ru.E)
-                nu.append(ru.nu)
+        for (test, _seed), o in zip(tasks, outs, strict=True):
+            self.runs += o["runs"]
+            self.notes += o["notes"]
+            statuses.append(o["status"])
+            (u if test == "ucs" else b).append(o["peak"])
+            if test == "ucs" and o["E"] is not None:
+                E.append(o["E"])
+                nu.append(o["nu"])
         rec = {"sigma_t": s, "c": c, "ratio_c_t": q,
                "ucs": _stats(u, self.ucs_t), "tensile": _stats(b, self.bts_t),
                "ucs_over_bts": float(np.mean(u) / np.mean(b)),

@@ -14,9 +14,14 @@ reference strain over ``transits`` times the time a P wave takes to cross it,
 specimen's mass over its area and thickness): each platen moves at
 ``v = eps_ref c / (2 transits)``.  ``eps_ref`` is the smallest bond strength over
 ``E'`` (an estimate of the peak strain from below), or the strain limit when the bonds
-cannot break.  It is checked, not assumed: at the peak the two platens' forces must
-agree within ``agreement`` (default 5%); otherwise the test is flagged ``unbalanced``
-(slow it down: a larger ``transits`` or a smaller ``velocity``).
+cannot break.  It is checked, not assumed, twice: at the peak the two platens' forces must
+agree within ``agreement`` (default 5%), and the peak must come after at least
+``MIN_TRANSITS_TO_PEAK`` (10) P-wave transits of the specimen (time to peak
+``eps_peak H / (2 v)`` over ``T``): a stress wave crosses it a few times before its
+stress is uniform, so a peak reached sooner is a dynamic one, however well the two
+platens agree (a stiff specimen rung fast by both platens at once reads the same force
+on each).  Otherwise the test is flagged ``unbalanced`` (slow it down: a larger
+``transits`` or a smaller ``velocity``).
 """
 
 from __future__ import annotations
@@ -42,6 +47,9 @@ __all__ = ["LabResult", "run_lab", "COLUMNS"]
 #: start of the loading, so that a stray break and a drop of a few discs' load do not end
 #: the test
 MIN_BROKEN = 0.005
+
+#: the fewest P-wave transits of the specimen before the peak of a quasi-static test
+MIN_TRANSITS_TO_PEAK = 10.0
 
 #: the curve's columns (``lab.csv``): strains and stresses tension positive
 COLUMNS = ("step", "time", "axial_strain", "lateral_strain", "volumetric_strain",
@@ -394,6 +402,7 @@ def _summarise(test, model, spec, curve, peak, reason, sign, stress0, p_conf, le
         top = np.flatnonzero(load[: peak + 1] <= fit["window"][1] * load[peak])
         fit["broken_in_window"] = int(broken[top[-1]] - broken0) if top.size else 0
     diff = float(A.relative_difference(ft[peak], fb[peak]))
+    to_peak = abs(float(ea[peak])) * length / (2 * v) / transit
     ci = A.crack_initiation(ci_load, broken - broken0, peak)
     ci.pop("index")
     cal = spec.setup.calibration
@@ -409,10 +418,17 @@ def _summarise(test, model, spec, curve, peak, reason, sign, stress0, p_conf, le
             np.max(curve["platen_difference"].to_numpy()[: peak + 1][
                 np.abs(load[: peak + 1]) >= 0.1 * abs(load[peak])], initial=0.0)),
         "limit": agreement,
-        "ok": bool(diff <= agreement),
+        "transits_to_peak": to_peak,
+        "min_transits_to_peak": MIN_TRANSITS_TO_PEAK,
+        "ok": bool(diff <= agreement and to_peak >= MIN_TRANSITS_TO_PEAK),
     }
     peak_found = reason == "post_peak"
-    if not rate["ok"]:
+    if not rate["ok"] and diff <= agreement:
+        status = "unbalanced"
+        message = (f"the peak came after {to_peak:.2g} P-wave transits of the specimen "
+                   f"(fewer than {MIN_TRANSITS_TO_PEAK}): the loading is not quasi-static; "
+                   "slow it down (more transits or a smaller velocity)")
+    elif not rate["ok"]:
         status = "unbalanced"
         message = (f"the platens' forces differ by {100 * diff:.1f}% at the peak (more than "
                    f"{100 * agreement:g}%): the loading is not quasi-static; slow it down "

@@ -36,7 +36,7 @@ def strengths(model):
 
 @pytest.fixture(scope="module")
 def known():
-    """UCS and BTS of sigma_t = c = 10 MPa (UCS/BTS about 5.4; 4.2 at c = sigma_t / 2)."""
+    """UCS and BTS of sigma_t = c = 10 MPa (UCS/BTS about 4.2; 3.3 at c = sigma_t / 4)."""
     return strengths(rock())
 
 
@@ -48,15 +48,15 @@ def test_both_strengths_scale_with_both_bond_strengths(known):
 
 def test_calibration_recovers_a_reachable_target(known, tmp_path):
     ucs, bts = known
-    # start elsewhere: half the tensile strength, half the ratio c / sigma_t
-    res = calibrate_strengths(rock(5.0e6, 2.5e6, {"ucs": ucs, "tensile": bts}), "s",
+    # start elsewhere: half the tensile strength, a quarter of the ratio c / sigma_t
+    res = calibrate_strengths(rock(5.0e6, 1.25e6, {"ucs": ucs, "tensile": bts}), "s",
                               width=WIDTH, tolerance=0.1, max_evaluations=6,
                               out=tmp_path, threads=1)
     assert res.converged, res.history
     assert res.achieved["ucs"]["mean"] == pytest.approx(ucs, rel=0.1)
     assert res.achieved["tensile"]["mean"] == pytest.approx(bts, rel=0.1)
     assert 2 <= res.evaluations <= 6 and res.lab_runs >= 2 * res.evaluations
-    assert res.ratio > 0.5                   # the ratio moved toward the target's
+    assert res.ratio > 0.25                  # the ratio moved toward the target's
     assert res.bonds["tensile_strength"] == pytest.approx(res.tensile_strength, rel=1e-3)
     saved = json.loads((tmp_path / "calibration.json").read_text())
     assert saved["target"]["ucs"] == ucs and saved["bonds"] == res.bonds
@@ -89,3 +89,15 @@ def test_the_strength_block_is_validated():
                      ({"ucs": 1.0e8}, "strength.tensile")):
         with pytest.raises(ModelError, match=rf"materials\.rock\.{key}"):
             load_model(rock(strength=bad))
+
+
+def test_lab_tests_of_an_evaluation_run_on_dask_workers_with_the_same_results(known):
+    """Two seeds: the four tests of an evaluation on two worker processes give the very
+    numbers the tests run one after the other give."""
+    ucs, bts = known
+    m = rock(strength={"ucs": ucs, "tensile": bts})
+    kw = dict(seeds=(1, 2), width=WIDTH, tolerance=0.5, max_evaluations=2, threads=1)
+    here = calibrate_strengths(m, "s", workers=1, **kw)
+    there = calibrate_strengths(m, "s", workers=2, **kw)
+    assert here.evaluations == there.evaluations == 1
+    assert there.history == here.history and there.lab_runs == here.lab_runs == 4
