@@ -32,7 +32,7 @@ from bemdem.model.schema import Model
 __all__ = ["VERSION", "Resolved", "cache_folder", "resolve_strengths"]
 
 #: the version of the calibration's inputs and method: a change invalidates the cache
-VERSION = 1
+VERSION = 2
 
 
 @dataclass
