@@ -166,7 +166,7 @@ def lattice_calibration(kind: str, E: float, nu: float, thickness: float = 1.0,
                        notes=_notes(kn, kt))
 
 
-def network_stiffness(pos, radii, pairs, kn, kt):
+def network_stiffness(pos, radii, pairs, kn, kt, kr=None):
     """Sparse linearised stiffness ``[3n, 3n]`` of the bond network (u_x, u_y, theta).
 
     Each bond ``(i, j)`` with unit normal ``n`` (from i to j) and ``t = (-n_y, n_x)``
@@ -175,8 +175,11 @@ def network_stiffness(pos, radii, pairs, kn, kt):
     theta_j)``, with the lever arms of the contact point that splits the branch ``d`` in
     the ratio of the radii, ``l_i = d r_i / (r_i + r_j)``, ``l_j = d - l_i`` (as the DEM's
     kernels do; ``r_i`` for touching discs); its stiffness is ``k_n g_n g_n^T + k_t g_t
-    g_t^T``.  ``kn``, ``kt``: scalars or one value per bond.  Returns ``(K, g_n [b, 6],
-    g_t [b, 6], dofs [b, 6])``."""
+    g_t^T``, plus ``k_r g_r g_r^T`` with ``g_r . u_e = theta_j - theta_i`` for a bond
+    that resists bending (``kr``: a flat joint's ``k_n h^2 (1 - 1 / N^2) / 3``,
+    :meth:`~bemdem.dem.bonds.FlatJoint.bending_stiffness`; Potyondy 2012).  ``kn``,
+    ``kt``, ``kr``: scalars or one value per bond (``kr`` None: no bending stiffness).
+    Returns ``(K, g_n [b, 6], g_t [b, 6], dofs [b, 6])``."""
     i, j = pairs[:, 0], pairs[:, 1]
     d = pos[j] - pos[i]
     dist = np.linalg.norm(d, axis=1)
@@ -190,6 +193,10 @@ def network_stiffness(pos, radii, pairs, kn, kt):
     kn = np.asarray(kn, float)[..., None, None]
     kt = np.asarray(kt, float)[..., None, None]
     ke = kn * gn[:, :, None] * gn[:, None, :] + kt * gt[:, :, None] * gt[:, None, :]
+    if kr is not None:
+        gr = np.zeros((b, 6))
+        gr[:, 4], gr[:, 5] = -1.0, 1.0
+        ke = ke + np.asarray(kr, float)[..., None, None] * gr[:, :, None] * gr[:, None, :]
     rows = np.repeat(dofs, 6, axis=1).ravel()
     cols = np.tile(dofs, (1, 6)).ravel()
     N = 3 * pos.shape[0]
@@ -197,7 +204,8 @@ def network_stiffness(pos, radii, pairs, kn, kt):
 
 
 def _virtual_test(positions, radii, pairs, thickness: float, kn, kt,
-                  layer: float | None = None, core=None) -> tuple[np.ndarray, np.ndarray]:
+                  layer: float | None = None, core=None,
+                  kr=None) -> tuple[np.ndarray, np.ndarray]:
     """Stresses and strains of the three load cases of the virtual test (Voigt, [3, 3]).
 
     Returns ``(S, Eps)``: column k holds case k's mean stress ``(s_xx, s_yy, s_xy)`` and
@@ -209,7 +217,7 @@ def _virtual_test(positions, radii, pairs, thickness: float, kn, kt,
     pairs = np.asarray(pairs, np.int64)
     if len(pairs) == 0:
         raise ModelError("the packing has no bonds")
-    K, gn, gt, dofs = network_stiffness(pos, r, pairs, kn, kt)
+    K, gn, gt, dofs = network_stiffness(pos, r, pairs, kn, kt, kr)
     layer = 4 * r.max() if layer is None else layer
     lo, hi = pos.min(axis=0), pos.max(axis=0)
     edge = np.any((pos - lo < layer) | (hi - pos < layer), axis=1)
@@ -273,7 +281,7 @@ def _virtual_test(positions, radii, pairs, thickness: float, kn, kt,
 
 
 def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float,
-                 layer: float | None = None, core=None) -> tuple[float, float]:
+                 layer: float | None = None, core=None, kr=None) -> tuple[float, float]:
     """In-plane Lame constants ``(lambda_2, mu)`` of a bonded packing by a virtual test.
 
     The discs within ``layer`` (default two maximum diameters) of the packing's bounding
@@ -295,7 +303,7 @@ def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float
     size) on a lattice, checked on the hexagonal lattice against its closed form
     (benchmarks/README.md, "Figures quoted by docstrings").
     """
-    S, Eps = _virtual_test(positions, radii, pairs, thickness, kn, kt, layer, core)
+    S, Eps = _virtual_test(positions, radii, pairs, thickness, kn, kt, layer, core, kr)
     tr = Eps[0] + Eps[1]
     A = np.concatenate([np.column_stack([tr, 2 * Eps[0]]), np.column_stack([tr, 2 * Eps[1]]),
                         np.column_stack([np.zeros(3), Eps[2]])])
@@ -305,25 +313,29 @@ def network_lame(positions, radii, pairs, thickness: float, kn: float, kt: float
 
 
 def network_elasticity(positions, radii, pairs, thickness: float, kn: float,
-                       kt: float, layer: float | None = None, core=None) -> np.ndarray:
+                       kt: float, layer: float | None = None, core=None,
+                       kr=None) -> np.ndarray:
     """The in-plane stiffness ``C`` [3, 3] of a bonded packing (Voigt: ``(s_xx, s_yy,
     s_xy) = C (e_xx, e_yy, 2 e_xy)``), without assuming isotropy: ``C = S Eps^-1`` from the
     three cases of :func:`network_lame`.  An isotropic medium has ``C_11 = C_22 = lambda_2
     + 2 mu``, ``C_12 = lambda_2``, ``C_33 = mu`` and no coupling terms."""
-    S, Eps = _virtual_test(positions, radii, pairs, thickness, kn, kt, layer, core)
+    S, Eps = _virtual_test(positions, radii, pairs, thickness, kn, kt, layer, core, kr)
     C = S @ np.linalg.inv(Eps)
     return 0.5 * (C + C.T)
 
 
 def random_calibration(positions, radii, pairs, E: float, nu: float,
                        thickness: float = 1.0, plane: str = "strain",
-                       kind: str = "random", check=None, core=None) -> Calibration:
+                       kind: str = "random", check=None, core=None,
+                       joint: tuple[int, float] | None = None) -> Calibration:
     """``kn``, ``kt`` of a bonded packing by virtual tests (:func:`network_lame`).
 
     ``nu`` of the assembly depends on ``kappa = kt / kn`` alone and falls as it grows;
     Brent's method on ``ln kappa`` in ``[ln 1e-3, ln 1e3]`` finds the ratio that gives
     the target (``ln kappa`` to 1e-3, nu to about 1e-4); ``kn`` then follows from ``mu``,
-    linear in the springs.  ``core``: see :func:`network_lame`.
+    linear in the springs.  ``core``: see :func:`network_lame`.  ``joint = (elements,
+    width)``: flat-jointed bonds, whose bending stiffness ``k_r`` grows with ``k_n``
+    (:func:`bending_ratio`), counted in every virtual test.
     ``check``: another packing ``(positions, radii, pairs)`` of the same statistics, on
     which the calibrated springs are measured for :attr:`Calibration.achieved` (a fresh
     sample, not the one fitted); without it, the fitted sample's own values.
@@ -338,8 +350,11 @@ def random_calibration(positions, radii, pairs, E: float, nu: float,
 
     lam_t, mu_t = target_lame(E, nu, plane)
 
+    rho = bending_ratio(radii, pairs, joint)
+
     def nu_of(kappa):
-        lam, mu = network_lame(positions, radii, pairs, thickness, 1.0, kappa, core=core)
+        lam, mu = network_lame(positions, radii, pairs, thickness, 1.0, kappa, core=core,
+                               kr=rho)
         return _from_lame(lam, mu, plane)[1], lam, mu
 
     lo_k, hi_k = 1e-3, 1e3
@@ -365,11 +380,26 @@ def random_calibration(positions, radii, pairs, E: float, nu: float,
         achieved = _from_lame(lam1 * kn, mu1 * kn, plane)
         checked = "the fitted sample itself"
     else:
-        lam2, mu2 = network_lame(*check, thickness, kn, kt, core=core)
+        rho2 = bending_ratio(check[1], check[2], joint)
+        lam2, mu2 = network_lame(*check, thickness, kn, kt, core=core,
+                                 kr=None if rho2 is None else kn * rho2)
         achieved = _from_lame(lam2, mu2, plane)
         checked = f"a fresh sample of {len(check[0])} discs"
     return Calibration(kn, kt, kind, "virtual test", E, nu, plane, thickness,
                        (nu_lo, nu_hi), achieved, checked, _notes(kn, kt))
+
+
+def bending_ratio(radii, pairs, joint: tuple[int, float] | None):
+    """``k_r / k_n`` [b] of flat-jointed bonds of ``joint = (elements N, width w)``:
+    ``h^2 (1 - 1 / N^2) / 3`` with ``h = w min(r_i, r_j)`` (the face of N equal elements,
+    :meth:`~bemdem.dem.bonds.FlatJoint.bending_stiffness`); None without a joint."""
+    if joint is None:
+        return None
+    n, w = int(joint[0]), float(joint[1])
+    r = np.asarray(radii, float)
+    pairs = np.asarray(pairs, np.int64)
+    h = w * np.minimum(r[pairs[:, 0]], r[pairs[:, 1]])
+    return h * h * (1.0 - 1.0 / n**2) / 3.0
 
 
 SMALL_KT = 0.05
@@ -389,16 +419,18 @@ def _notes(kn: float, kt: float) -> tuple[str, ...]:
 def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str = "strain",
               r_min: float | None = None, r_max: float | None = None, seed: int = 0,
               bond_gap: float = 0.05, sample_diameters: float | None = None,
-              bond_range: float = 1.0, radius: float | None = None) -> Calibration:
+              bond_range: float = 1.0, radius: float | None = None,
+              joint: tuple[int, float] | None = None) -> Calibration:
     """``kn``, ``kt`` for a packing kind: the lattice formulas, or for ``random`` a virtual
     test on a square sample of ``sample_diameters`` (default :data:`SAMPLE_DIAMETERS`,
     40 for a lattice) mean diameters packed with radii in [``r_min``, ``r_max``] (seeded)
     and measured outside its core, the disc of :data:`CORE_DIAMETERS` about the seed of
     its advancing front (the square's centre), which is stiffer than the rest; bonded
     where the gap is below ``bond_gap * r_min`` or the distance below ``bond_range (r_i +
-    r_j)`` (:meth:`Bonds.from_packing`).  A lattice
-    with ``bond_range`` > 1 (of ``radius``) bonds more than its nearest neighbours, which
-    its formulas do not count: it takes the virtual test too.  A random packing's
+    r_j)`` (:meth:`Bonds.from_packing`).  A lattice with ``bond_range`` > 1 (of
+    ``radius``) bonds more than its nearest neighbours, which its formulas do not count:
+    it takes the virtual test too, and so do flat-jointed bonds (``joint = (elements,
+    width)``), whose bending stiffness the formulas leave out.  A random packing's
     calibration is checked on a second sample of the same size packed with ``seed +
     CHECK_SEED``: :attr:`Calibration.achieved` is what that sample reads, not the fit;
     :attr:`Calibration.packing` tells how homogeneous and isotropic the first one is.
@@ -407,7 +439,7 @@ def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str
     from bemdem.dem.fabric import homogeneity
     from bemdem.dem.packing import Region2D, hexagonal_lattice, random_packing, square_lattice
 
-    if kind in ("square", "hexagonal") and bond_range <= 1.0:
+    if kind in ("square", "hexagonal") and bond_range <= 1.0 and joint is None:
         return lattice_calibration(kind, E, nu, thickness, plane)
     if kind not in ("square", "hexagonal", "random"):
         raise ModelError(f"unknown packing kind {kind!r} (square, hexagonal or random)")
@@ -428,16 +460,18 @@ def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str
 
         first = sample(seed)
         cal = random_calibration(*first, E, nu, thickness, plane, kind,
-                                 check=sample(seed + CHECK_SEED), core=core)
+                                 check=sample(seed + CHECK_SEED), core=core, joint=joint)
         return replace(cal, packing=homogeneity(*first))
     if radius is None:
-        raise ModelError("a lattice with a bond range above 1 needs its radius to calibrate")
+        raise ModelError("a lattice with a bond range above 1 or flat-jointed bonds needs its "
+                         "radius to calibrate")
     side = (40.0 if sample_diameters is None else sample_diameters) * 2 * radius
     region = Region2D.rectangle(0.0, 0.0, side, side)
     pk = (square_lattice if kind == "square" else hexagonal_lattice)(region, radius)
     bonds = Bonds.from_packing(pk.positions, pk.radii, 1.0, 1.0, bond_gap * radius, bond_range)
     pairs = np.column_stack([bonds.i, bonds.j])
-    return random_calibration(pk.positions, pk.radii, pairs, E, nu, thickness, plane, kind)
+    return random_calibration(pk.positions, pk.radii, pairs, E, nu, thickness, plane, kind,
+                              joint=joint)
 
 
 #: the check sample of a random calibration is packed with the seed plus this

@@ -88,7 +88,8 @@ def relax_prestrain(positions, radii, bonds: Bonds, strain, held) -> np.ndarray:
 
     With the affine pre-strain forces ``f_n = k_n n . delta``, ``f_t = k_t t . delta``
     (:func:`prestrain_bonds`) and the bond network's linear stiffness ``K``
-    (:func:`bemdem.dem.calibrate.network_stiffness`), the free dofs solve
+    (:func:`bemdem.dem.calibrate.network_stiffness`, with the flat joints' bending
+    stiffness if the bonds have them), the free dofs solve
 
         K_ff u_f = -sum_b (g_n f_n + g_t f_t)_f .
 
@@ -112,8 +113,10 @@ def relax_prestrain(positions, radii, bonds: Bonds, strain, held) -> np.ndarray:
     intact = np.flatnonzero(bonds.state == 0)
     i, j = bonds.i[intact], bonds.j[intact]
     kn, kt = bonds.kn[intact], bonds.kt[intact]
+    kr = (None if bonds.joint is None
+          else bonds.joint.bending_stiffness(bonds.kn, radii, bonds.i, bonds.j)[intact])
     K, gn, gt, dofs = network_stiffness(pos, np.asarray(radii, float),
-                                        np.column_stack([i, j]), kn, kt)
+                                        np.column_stack([i, j]), kn, kt, kr)
     free = np.ones((n, 3), bool)
     free[np.asarray(held, bool)] = False
     free = np.flatnonzero(free.ravel())

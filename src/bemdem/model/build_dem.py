@@ -224,7 +224,9 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
             cal = calibrate(pk_spec.kind, float(mat.E), float(mat.nu), t, model.plane,
                             pk_spec.r_min, pk_spec.r_max, pk_spec.seed, bond_gap=gap,
                             bond_range=float(bs.range),
-                            radius=None if pk_spec.kind == "random" else float(pk.radii[0]))
+                            radius=None if pk_spec.kind == "random" else float(pk.radii[0]),
+                            joint=((int(bs.elements), float(bs.width))
+                                   if bs.law == "flat_joint" else None))
         except ModelError as exc:
             raise keyed(f"{label}.bonds.kn: auto", exc) from None
         kn = cal.kn if kn == "auto" else float(kn)

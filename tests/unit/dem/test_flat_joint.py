@@ -260,3 +260,67 @@ def test_model_file_builds_flat_joints_with_strengths_on_the_face():
 def test_face_keys_need_the_flat_joint_law(key):
     with pytest.raises(ModelError, match="needs law: flat_joint"):
         _block([f"subdomains.block.bonds.{key}"])
+
+
+def test_network_stiffness_counts_the_bending_of_the_face():
+    """The linear network of a flat-jointed bond is the contact bond's plus ``k_r`` on the
+    relative rotation: ``K(k_r) - K(0)`` is ``k_r [[1, -1], [-1, 1]]`` on (theta_i,
+    theta_j) and nil elsewhere, and a relative rotation of the static network costs the
+    moment ``k_r phi`` the dynamic face carries (test above)."""
+    from bemdem.dem.calibrate import bending_ratio, network_stiffness
+
+    pos = np.array([[0.0, 0.0], [1.7 * R, 1.1 * R]])
+    radii = np.array([R, 1.2 * R])
+    pairs = np.array([[0, 1]])
+    kr = KN * bending_ratio(radii, pairs, (4, 1.5))
+    assert kr[0] == pytest.approx(
+        FlatJoint.intact(1, 4, 1.5).bending_stiffness(KN, radii, [0], [1])[0], rel=1e-14)
+    K0 = network_stiffness(pos, radii, pairs, KN, KT)[0].toarray()
+    K1 = network_stiffness(pos, radii, pairs, KN, KT, kr)[0].toarray()
+    d = K1 - K0
+    want = np.zeros((6, 6))
+    want[2, 2] = want[5, 5] = kr[0]
+    want[2, 5] = want[5, 2] = -kr[0]
+    np.testing.assert_allclose(d, want, rtol=1e-12, atol=1e-12 * kr[0])
+
+
+def test_auto_stiffness_of_flat_joints_reaches_e_and_nu_with_their_bending():
+    """``kn: auto`` for flat joints counts their bending stiffness: on a random packing the
+    springs it finds give the target E and nu on a fresh sample with ``k_r`` in (to 1%);
+    they are softer than the contact bond's (kt most), whose springs with the face's
+    bending added read E several percent too high (the discs of a random packing turn
+    under a uniform strain, and the face resists it).  On a hexagonal lattice no disc turns under a
+    uniform strain: the virtual test with the faces finds the springs it finds without
+    them."""
+    from bemdem.dem.calibrate import (
+        _from_lame,
+        bending_ratio,
+        calibrate,
+        network_lame,
+        random_calibration,
+    )
+    from bemdem.dem.packing import Region2D, hexagonal_lattice, random_packing
+
+    E, nu = 5e10, 0.2
+    opts = {"r_min": 0.8e-3, "r_max": 1.2e-3, "seed": 1}
+    plain = calibrate("random", E, nu, 1.0, "strain", **opts)
+    fj = calibrate("random", E, nu, 1.0, "strain", joint=(4, 1.0), **opts)
+    assert fj.achieved[0] == pytest.approx(E, rel=0.01)
+    assert fj.achieved[1] == pytest.approx(nu, abs=0.01 * nu)
+    assert fj.kn < plain.kn and fj.kt < 0.95 * plain.kt   # measured: -1.0%, -7.8%
+    side = 40 * 2e-3
+    pk = random_packing(Region2D.rectangle(0.0, 0.0, side, side), 0.8e-3, 1.2e-3, seed=5)
+    b = Bonds.from_packing(pk.positions, pk.radii, 1.0, 1.0, 0.05 * 0.8e-3)
+    pairs = np.column_stack([b.i, b.j])
+    kr = plain.kn * bending_ratio(pk.radii, pairs, (4, 1.0))
+    args = (pk.positions, pk.radii, pairs, 1.0, plain.kn, plain.kt)
+    stiff = _from_lame(*network_lame(*args, kr=kr), "strain")[0]
+    bare = _from_lame(*network_lame(*args), "strain")[0]
+    assert stiff > 1.02 * bare
+    lat = hexagonal_lattice(Region2D.rectangle(0.0, 0.0, 0.08, 0.08), 1e-3)
+    lb = Bonds.from_packing(lat.positions, lat.radii, 1.0, 1.0, 5e-5)
+    lp = np.column_stack([lb.i, lb.j])
+    with_face = random_calibration(lat.positions, lat.radii, lp, E, nu, joint=(4, 1.0))
+    without = random_calibration(lat.positions, lat.radii, lp, E, nu)
+    assert with_face.kn == pytest.approx(without.kn, rel=1e-6)
+    assert calibrate("hexagonal", E, nu, radius=1e-3, joint=(4, 1.0)).method == "virtual test"
