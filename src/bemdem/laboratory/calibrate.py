@@ -69,9 +69,9 @@ LAWS = ("contact", "mohr_coulomb", "flat_joint")
 #: nu 0.2, one seed, 20 diameters) by the range it was measured at:
 #: ``{law: ((range, ratio), ...)}``
 REACH = {
-    "contact": ((1.0, 9.0), (1.3, 7.0), (1.8, 10.8)),
-    "mohr_coulomb": ((1.0, 9.0), (1.5, 11.9), (1.8, 13.7)),
-    "flat_joint": ((1.0, 12.1), (1.2, 22.3), (1.5, 18.2), (1.8, 24.8)),
+    "contact": ((1.0, 6.35), (1.3, 8.00), (1.8, 11.09)),
+    "mohr_coulomb": ((1.0, 6.06), (1.3, 8.84), (1.5, 13.70), (1.8, 13.86), (2.0, 35.37)),
+    "flat_joint": ((1.0, 5.65), (1.2, 19.60), (1.3, 15.16), (1.5, 23.62), (1.8, 37.06)),
 }
 
 #: the bond friction angle ``law: auto`` gives the laws that use one when the model gives
