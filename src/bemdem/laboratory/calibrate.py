@@ -74,6 +74,9 @@ REACH = {
     "flat_joint": ((1.0, 5.65), (1.2, 19.60), (1.3, 15.16), (1.5, 23.62), (1.8, 37.06)),
 }
 
+#: a specimen twice as wide must read the calibrated strengths within this (relative)
+SIZE_CHECK_LIMIT = 0.03
+
 #: the bond friction angle ``law: auto`` gives the laws that use one when the model gives
 #: none (the angle of the measured reach), degrees
 AUTO_FRICTION_ANGLE = 45.0
@@ -101,7 +104,12 @@ class StrengthCalibration:
     history : one dict per evaluation: ``sigma_t``, ``c``, ``ratio_c_t``, ``ucs``,
         ``tensile``, ``ucs_over_bts``, ``statuses``
     bonds : the ``bonds`` keys to paste into the subdomain
-    notes : anything the user should know (lab statuses other than ok, retries)
+    size_check : the found strengths on a specimen twice as wide, first seed (``width``,
+        ``seed``, ``ucs``, ``tensile``, their relative ``ucs_change`` and
+        ``tensile_change`` from the calibration width, ``limit`` 0.03 and
+        ``representative``), None if not run (see :func:`calibrate_strengths`)
+    notes : anything the user should know (lab statuses other than ok, retries, the size
+        check)
     files : ``calibration.json`` when ``out`` was given
     """
 
@@ -124,6 +132,7 @@ class StrengthCalibration:
     width: float
     history: list[dict] = field(default_factory=list)
     bonds: dict = field(default_factory=dict)
+    size_check: dict | None = None
     notes: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
@@ -171,7 +180,7 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                         ratio_bounds: tuple[float, float] = (0.5, 20.0),
                         threads: int | None = None,
                         progress: Callable[[dict], None] | None = None,
-                        workers: int | None = None, client=None
+                        workers: int | None = None, client=None, size_check: bool = True
                         ) -> StrengthCalibration:
     """Find the bonds' tensile and shear strengths that give a rock's UCS and BTS.
 
@@ -211,6 +220,11 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
     client : distributed.Client, optional
         An existing Dask client to run the tests on instead (``workers`` is then
         ignored).
+    size_check : bool
+        Once converged, test the strengths found on a specimen twice as wide (the first
+        seed, UCS and Brazilian): the calibration's width is representative when both
+        read within :data:`SIZE_CHECK_LIMIT` (3%) of the calibration width's values for
+        that seed (``size_check`` of the result, and a note either way).
 
     Returns
     -------
@@ -238,7 +252,8 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                          dict(seeds=seeds, width=width, tolerance=tolerance,
                               max_evaluations=max_evaluations, out=out,
                               ratio_bounds=ratio_bounds, threads=threads,
-                              progress=progress, workers=workers, client=client))
+                              progress=progress, workers=workers, client=client,
+                              size_check=size_check))
     seeds = tuple(int(s) for s in seeds)
     lo_q, hi_q = (float(b) for b in ratio_bounds)
     for name, val, ok in (("seeds", seeds, len(seeds) >= 1),
@@ -256,7 +271,8 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
             return calibrate_strengths(
                 m, subdomain, ucs=ucs_t, tensile=bts_t, seeds=seeds, width=width,
                 tolerance=tolerance, max_evaluations=max_evaluations, out=out,
-                ratio_bounds=ratio_bounds, threads=1, progress=progress, client=conn.client)
+                ratio_bounds=ratio_bounds, threads=1, progress=progress, client=conn.client,
+                size_check=size_check)
     search = _Search(m, subdomain, prefix, ucs_t, bts_t, seeds, width, threads, tolerance,
                      max_evaluations, progress, (lo_q, hi_q))
     search.client = client
@@ -272,6 +288,10 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
     if refused:
         raise search.refusal(spec, mat_name)
     result = search.result(spec, mat_name, block, t_start)
+    if size_check and result.converged:
+        result.size_check = search.size_check(result)
+        result.lab_runs = search.runs
+        result.seconds = _time.perf_counter() - t_start
     if out is not None:
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
@@ -402,6 +422,13 @@ class _Search:
         self.scale = 0.0
         self.client = None
 
+    def run_tests(self, args: list[tuple]) -> list[dict]:
+        """:func:`lab_test` of each argument tuple, here or on the Dask client."""
+        if self.client is None:
+            return [lab_test(*a) for a in args]
+        return self.client.gather(self.client.map(lab_test, *zip(*args, strict=True),
+                                                  pure=False))
+
     def evaluate(self, q: float) -> dict:
         """UCS and BTS (mean over the seeds) at ratio ``q`` and the current scale, the
         tests run by :func:`lab_test` (on the Dask client when there is one)."""
@@ -414,11 +441,7 @@ class _Search:
         tasks = [(test, seed) for seed in self.seeds for test in ("ucs", "brazilian")]
         args = [(test, mm, self.subdomain, self.width, seed, self.threads)
                 for test, seed in tasks]
-        if self.client is None:
-            outs = [lab_test(*a) for a in args]
-        else:
-            outs = self.client.gather(self.client.map(lab_test, *zip(*args, strict=True),
-                                                      pure=False))
+        outs = self.run_tests(args)
         u, b, statuses, E, nu = [], [], [], [], []
         for (test, _seed), o in zip(tasks, outs, strict=True):
             self.runs += o["runs"]
@@ -580,6 +603,34 @@ class _Search:
             f"{self.width:g} diameters, seeds {list(self.seeds)}); {hint}")
         err.history, err.reachable = self.history, reachable
         return err
+
+    def size_check(self, result: StrengthCalibration) -> dict:
+        """UCS and Brazilian strength of the found bonds at twice the width (first seed),
+        against that seed's values at the calibration width; a note either way."""
+        mm = load_model(self.m, {f"{self.prefix}.tensile_strength": result.tensile_strength,
+                                 f"{self.prefix}.shear_strength": result.shear_strength})
+        seed, wide = self.seeds[0], 2.0 * self.width
+        args = [(test, mm, self.subdomain, wide, seed, self.threads)
+                for test in ("ucs", "brazilian")]
+        outs = self.run_tests(args)
+        self.runs += sum(o["runs"] for o in outs)
+        self.notes += [n for o in outs for n in o["notes"]]
+        base = {"ucs": result.achieved["ucs"]["values"][0],
+                "tensile": result.achieved["tensile"]["values"][0]}
+        got = {"ucs": outs[0]["peak"], "tensile": outs[1]["peak"]}
+        change = {k: got[k] / base[k] - 1.0 for k in got}
+        ok = all(abs(v) <= SIZE_CHECK_LIMIT for v in change.values())
+        self.notes.append(
+            f"size check, seed {seed}: a specimen of {wide:g} diameters reads UCS "
+            f"{100 * change['ucs']:+.1f}%, BTS {100 * change['tensile']:+.1f}% from "
+            f"{self.width:g} diameters: " + ("representative (within "
+                                               f"{100 * SIZE_CHECK_LIMIT:g}%)" if ok else
+                                               "not representative; a wider specimen "
+                                               "(the strength block's width) is needed"))
+        return {"width": wide, "seed": seed, "ucs": got["ucs"], "tensile": got["tensile"],
+                "ucs_change": change["ucs"], "tensile_change": change["tensile"],
+                "limit": SIZE_CHECK_LIMIT, "representative": ok,
+                "statuses": [o["status"] for o in outs]}
 
     def result(self, spec, mat_name: str, block, t_start: float) -> StrengthCalibration:
         """The best evaluation as a :class:`StrengthCalibration`."""

@@ -100,4 +100,33 @@ def test_lab_tests_of_an_evaluation_run_on_dask_workers_with_the_same_results(kn
     here = calibrate_strengths(m, "s", workers=1, **kw)
     there = calibrate_strengths(m, "s", workers=2, **kw)
     assert here.evaluations == there.evaluations == 1
-    assert there.history == here.history and there.lab_runs == here.lab_runs == 4
+    assert there.history == here.history
+    # the evaluation's four tests and the size check's two
+    assert there.lab_runs == here.lab_runs == 6
+    assert there.size_check == here.size_check
+
+
+def test_size_check_tests_the_strengths_found_on_a_specimen_twice_as_wide(known):
+    """Once converged, the strengths found are tested at twice the width on the first
+    seed: its UCS and BTS are those of the wider specimen's own lab runs, the changes are
+    relative to the calibration width's values for that seed, and the verdict is the 3%
+    limit's; the note says it."""
+    ucs, bts = known
+    m = rock(strength={"ucs": ucs, "tensile": bts})
+    res = calibrate_strengths(m, "s", seeds=(1,), width=WIDTH, tolerance=0.5,
+                              max_evaluations=2, threads=1)
+    sc = res.size_check
+    assert res.converged and sc["width"] == 2 * WIDTH and sc["seed"] == 1
+    strong = load_model(m, {"subdomains.s.bonds.tensile_strength": res.tensile_strength,
+                            "subdomains.s.bonds.shear_strength": res.shear_strength})
+    wide = [run_lab(t, strong, "s", width=2 * WIDTH, seed=1, threads=1).peak_stress
+            for t in ("ucs", "brazilian")]
+    assert sc["ucs"] == pytest.approx(wide[0], rel=1e-12)
+    assert sc["tensile"] == pytest.approx(wide[1], rel=1e-12)
+    assert sc["ucs_change"] == pytest.approx(wide[0] / res.achieved["ucs"]["values"][0] - 1)
+    assert sc["representative"] == (max(abs(sc["ucs_change"]),
+                                        abs(sc["tensile_change"])) <= 0.03)
+    assert any(n.startswith("size check, seed 1") for n in res.notes)
+    off = calibrate_strengths(m, "s", seeds=(1,), width=WIDTH, tolerance=0.5,
+                              max_evaluations=2, threads=1, size_check=False)
+    assert off.size_check is None and off.lab_runs == res.lab_runs - 2
