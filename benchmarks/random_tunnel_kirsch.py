@@ -5,8 +5,10 @@ E = 10 GPa, ``sigma_0 = (-5, -10) MPa``, an infinite BEM outside ``3 a``, a DEM/
 inside) with its hexagonal lattice replaced by a random packing of radii ``a / 67`` to
 ``a / 40`` (``--r-min``, ``--r-max``), the bond stiffnesses ``kn: auto``, ``kt: auto``
 (:func:`bemdem.dem.calibrate.calibrate`, the virtual test) and unbreakable bonds, run for
-several packing seeds and Poisson ratios.  Each run's ``summary["validation"]`` (Kirsch,
-:func:`bemdem.runner.opening.kirsch_validation`) gives:
+several packing seeds and Poisson ratios, with either random generator (``--generator``:
+the advancing front, the default, or the compaction of :mod:`bemdem.dem.compaction`).
+Each run's ``summary["validation"]`` (Kirsch, :func:`bemdem.runner.opening.kirsch_validation`)
+gives:
 
 wall mean : the mean of ``|u_r - u_r^K|`` over the wall discs, relative to the largest
     Kirsch ``|u_r|`` on the wall (``u_r_mean_rel_error``);
@@ -16,7 +18,8 @@ ring 1.5a : the largest error of ``u_r`` on the ring ``r = 1.5 a`` (24 Love-Webe
 
 The targets (issue 14): wall mean within 3%, the 1.5 a ring within 3%.  Run::
 
-    python benchmarks/random_tunnel_kirsch.py [--seeds 1 2 3] [--nu 0.2 0.3]
+    python benchmarks/random_tunnel_kirsch.py [--seeds 1 2 3] [--nu 0.2 0.3] \
+        [--generator front|compaction]
 
 and read the table printed at the end (target against achieved).
 """
@@ -35,6 +38,8 @@ def main() -> None:
     ap.add_argument("--r-min", type=float, default=2.0 / 67)
     ap.add_argument("--r-max", type=float, default=2.0 / 40)
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--generator", choices=["front", "compaction"], default="front",
+                    help="the random packing's generator (packing.generator)")
     args = ap.parse_args()
     if args.threads:
         os.environ["NUMBA_NUM_THREADS"] = str(args.threads)
@@ -48,6 +53,7 @@ def main() -> None:
                     f"subdomains.near.dem.packing.r_max={args.r_max}",
                     "subdomains.near.dem.packing.radius=null",
                     f"subdomains.near.dem.packing.seed={seed}",
+                    f"subdomains.near.dem.packing.generator={args.generator}",
                     f"materials.rock.nu={nu}",
                     "output.vtk=false", "output.figures=false"]
             t0 = time.perf_counter()
@@ -69,7 +75,8 @@ def main() -> None:
                   f"calibration checked at E {cal.get('achieved_E', float('nan')):.4g}, "
                   f"nu {cal.get('achieved_nu', float('nan')):.4g})",
                   flush=True)
-    print("\n| nu | seed | wall mean (target < 3%) | wall max | ring 1.5a (target < 3%) | s |")
+    print(f"\ngenerator {args.generator}")
+    print("| nu | seed | wall mean (target < 3%) | wall max | ring 1.5a (target < 3%) | s |")
     print("|---|---|---|---|---|---|")
     for nu, seed, wm, wx, rg, dt, load in rows:
         print(f"| {nu} | {seed} | {100 * wm:.2f}% | {100 * wx:.2f}% | {100 * rg:.2f}% | "

@@ -389,6 +389,8 @@ def calibrate(
     r_min: Annotated[float | None, typer.Option(help="Random packing: smallest radius, m.")] = None,
     r_max: Annotated[float | None, typer.Option(help="Random packing: largest radius, m.")] = None,
     seed: Annotated[int, typer.Option(help="Random packing: seed.")] = 0,
+    generator: Annotated[str, typer.Option(
+        help="Random packing: front (advancing front) or compaction.")] = "front",
 ) -> None:
     """Bond stiffnesses kn, kt for a target E and nu (lattice formulas or a virtual test);
     with MODEL --subdomain NAME, the bond strengths for the material's UCS and Brazilian
@@ -403,7 +405,10 @@ def calibrate(
         return
     if plane not in ("strain", "stress"):
         raise ModelError(f"--plane must be strain or stress (got {plane!r})")
-    c = run_calibration(packing, E, nu, thickness, plane, r_min, r_max, seed)
+    if generator not in ("front", "compaction"):
+        raise ModelError(f"--generator must be front or compaction (got {generator!r})")
+    c = run_calibration(packing, E, nu, thickness, plane, r_min, r_max, seed,
+                        generator=generator)
     table = Table(title=f"calibration of a {packing} packing ({c.method}, plane {plane})")
     table.add_column("quantity")
     table.add_column("value")

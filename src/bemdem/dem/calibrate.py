@@ -420,12 +420,15 @@ def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str
               r_min: float | None = None, r_max: float | None = None, seed: int = 0,
               bond_gap: float = 0.05, sample_diameters: float | None = None,
               bond_range: float = 1.0, radius: float | None = None,
-              joint: tuple[int, float] | None = None) -> Calibration:
+              joint: tuple[int, float] | None = None,
+              generator: str = "front") -> Calibration:
     """``kn``, ``kt`` for a packing kind: the lattice formulas, or for ``random`` a virtual
     test on a square sample of ``sample_diameters`` (default :data:`SAMPLE_DIAMETERS`,
     40 for a lattice) mean diameters packed with radii in [``r_min``, ``r_max``] (seeded)
     and measured outside its core, the disc of :data:`CORE_DIAMETERS` about the seed of
-    its advancing front (the square's centre), which is stiffer than the rest; bonded
+    its advancing front (the square's centre), which is stiffer than the rest (with
+    ``generator="compaction"``, :mod:`bemdem.dem.compaction`, the whole window: it has
+    no seed); bonded
     where the gap is below ``bond_gap * r_min`` or the distance below ``bond_range (r_i +
     r_j)`` (:meth:`Bonds.from_packing`).  A lattice with ``bond_range`` > 1 (of
     ``radius``) bonds more than its nearest neighbours, which its formulas do not count:
@@ -450,10 +453,11 @@ def calibrate(kind: str, E: float, nu: float, thickness: float = 1.0, plane: str
             r_min + r_max)
         region = Region2D.rectangle(0.0, 0.0, side, side)
         r_small = r_min
-        core = (0.5 * side, 0.5 * side, CORE_DIAMETERS * (r_min + r_max))
+        core = (None if generator == "compaction"
+                else (0.5 * side, 0.5 * side, CORE_DIAMETERS * (r_min + r_max)))
 
         def sample(s):
-            pk = random_packing(region, r_min, r_max, seed=s)
+            pk = random_packing(region, r_min, r_max, seed=s, generator=generator)
             bonds = Bonds.from_packing(pk.positions, pk.radii, 1.0, 1.0, bond_gap * r_small,
                                        bond_range)
             return pk.positions, pk.radii, np.column_stack([bonds.i, bonds.j])

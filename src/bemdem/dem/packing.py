@@ -38,6 +38,8 @@ _MAX_LATTICE_POINTS = 20_000_000
 _MAX_CELLS = 50_000_000
 _LOOK = 16  # radii looked ahead for a disc that fits a gap at the boundary
 _FIT = 8  # radii looked ahead for the best-fitting disc on the advancing front
+#: the random packing's generators (:func:`random_packing`)
+GENERATORS = ("front", "compaction")
 
 
 # --------------------------------------------------------------------------- helpers
@@ -510,8 +512,14 @@ def _boundary_cells(region: Region2D, x0, y0, h, nx, ny, rq):
 
 
 def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None,
-                   sides: str = "random") -> Packing:
+                   sides: str = "random", generator: str = "front") -> Packing:
     """Dense random packing of discs with radii uniform in ``[r_min, r_max]``.
+
+    Two generators: ``generator="front"`` (the default), the advancing front described
+    below, and ``generator="compaction"``, a compaction by radius expansion in a periodic
+    box cut to the region (:mod:`bemdem.dem.compaction`), isotropic and homogeneous
+    (``docs/packings.md``).  Both return discs wholly inside the region, not overlapping,
+    of kind ``"random"``; ``sides`` and the steps below are the front's.
 
     Method
     ------
@@ -563,6 +571,8 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None,
     sides : "random" or "after"
         Which edge of the chosen front disc is built on (step 1): either at random (the
         default) or always the one after it (FHO).
+    generator : "front" or "compaction"
+        The advancing front (default) or the compaction (:mod:`bemdem.dem.compaction`).
     target_fraction : float in (0, 1], optional
         Required packing fraction: a ModelError is raised if the packing falls short
         (e.g. in a region only a few discs wide).  A constructive packing is not
@@ -578,7 +588,8 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None,
     ------
     ModelError
         r_min or r_max not positive, r_min > r_max, target_fraction outside (0, 1] or not
-        reached, an unknown ``sides``, or no disc fits in the region.
+        reached, an unknown ``sides`` or ``generator``, ``sides="after"`` with the
+        compaction, or no disc fits in the region.
     """
     where = "random_packing"
     r_min = _positive(where, "r_min", r_min)
@@ -595,6 +606,18 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None,
         raise ModelError(f"{where}: seed = {seed!r} must be an integer") from None
     if sides not in ("random", "after"):
         raise ModelError(f"{where}: sides = {sides!r} must be 'random' or 'after'")
+    if generator not in GENERATORS:
+        raise ModelError(f"{where}: generator = {generator!r} must be one of "
+                         + ", ".join(repr(g) for g in GENERATORS))
+    if generator == "compaction":
+        if sides != "random":
+            raise ModelError(f"{where}: sides = {sides!r} applies to the front generator "
+                             "only (generator = 'compaction' has no front)")
+        from bemdem.dem.compaction import compaction_packing
+
+        pk, _ = compaction_packing(region, r_min, r_max, seed)
+        return _checked(where, region, pk.positions, pk.radii, r_min, r_max,
+                        target_fraction)
 
     x0, y0, x1, y1 = region.bounds()
     scale = region.scale() + r_max
@@ -651,8 +674,11 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None,
         raise RuntimeError(f"{where}: capacity {cap} exhausted (internal error)")
     pos, rad = P[:n2], R[:n2]
     keep = region.contains(pos, rad)
-    pos, rad = pos[keep], rad[keep]
+    return _checked(where, region, pos[keep], rad[keep], r_min, r_max, target_fraction)
 
+
+def _checked(where, region, pos, rad, r_min, r_max, target_fraction) -> Packing:
+    """The random packing in spatial order, checked: some disc, no overlap, the fraction."""
     if len(rad) == 0:
         raise ModelError(
             f"{where}: no disc with radius in [{r_min}, {r_max}] fits in the region"
@@ -663,6 +689,7 @@ def random_packing(region: Region2D, r_min, r_max, seed=0, target_fraction=None,
     order = spatial_order(pos, 2.0 * r_max)
     packing = Packing(pos[order], rad[order], "random")
     if target_fraction is not None:
+        tf = float(target_fraction)
         phi = packing.packing_fraction(region)
         if phi < tf:
             raise ModelError(

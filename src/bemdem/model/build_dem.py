@@ -209,7 +209,7 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
             pk = hexagonal_lattice(region, float(pk_spec.radius), origin=origin)
         else:
             pk = random_packing(region, float(pk_spec.r_min), float(pk_spec.r_max),
-                                seed=pk_spec.seed)
+                                seed=pk_spec.seed, generator=pk_spec.generator)
     except ModelError as exc:
         asked = (f" (radius {float(pk_spec.radius):g} m asked, fitted to whole columns)"
                  if notes else "")
@@ -226,7 +226,8 @@ def pack_and_bond(model: Model, material: str, region: Region2D, pk_spec: Packin
                             bond_range=float(bs.range),
                             radius=None if pk_spec.kind == "random" else float(pk.radii[0]),
                             joint=((int(bs.elements), float(bs.width))
-                                   if bs.law == "flat_joint" else None))
+                                   if bs.law == "flat_joint" else None),
+                            generator=pk_spec.generator)
         except ModelError as exc:
             raise keyed(f"{label}.bonds.kn: auto", exc) from None
         kn = cal.kn if kn == "auto" else float(kn)

@@ -533,10 +533,19 @@ class PackingSpec(_Strict):
     r_min: Number | None = Field(default=None, gt=0, description="Random: smallest radius, m.")
     r_max: Number | None = Field(default=None, gt=0, description="Random: largest radius, m.")
     seed: int = Field(default=0, description="Random: seed (same seed, same packing).")
+    generator: Literal["front", "compaction"] = Field(
+        default="front",
+        description="Random: the advancing front grown from the region's deepest point "
+        "(front) or a compaction by radius expansion in a periodic box, isotropic and "
+        "homogeneous (compaction); docs/packings.md.")
 
     @model_validator(mode="after")
     def _check(self) -> PackingSpec:
         problems: list[InitErrorDetails] = []
+        if self.kind != "random" and self.generator != "front":
+            problems.append(_problem(
+                ("generator",), f"applies to random packings only (a {self.kind} lattice "
+                "has no generator; remove `generator` or use kind: random)", self.generator))
         if self.kind == "random":
             if self.r_min is None or self.r_max is None:
                 problems.append(_problem((), "a random packing needs `r_min` and `r_max`", None))
