@@ -22,9 +22,15 @@ repulsive frictionless contacts.  Here
    deepest overlap is nil: the force-bearing contacts open by at most the largest overlap
    of step 2 (reported; below ``1e-3 r_min``), far below the bond tolerance (5% of
    ``r_min``), so that the bonds pick every force-bearing contact and the near ones;
-4. the discs wholly inside the region (centre at distance >= radius from the boundary,
-   :meth:`Region2D.contains`) are kept, as by every generator, and reordered by
-   :func:`spatial_order`.
+4. each disc with fewer than two partners within :data:`CONTACT_GAP` ``r_min`` (the
+   rattlers, caged but free) is moved, radius kept, to the nearest position within
+   :data:`SEAT_REACH` that touches two neighbours and overlaps none: a bonded disc with
+   fewer than two partners leaves the static network singular;
+5. the discs wholly inside the region (centre at distance >= radius from the boundary,
+   :meth:`Region2D.contains`) are kept, as by every generator, then those left with
+   fewer than two partners (theirs were cut away) leave until none is left, and the rest
+   are reordered by :func:`spatial_order`.  The cut leaves a looser layer along the
+   boundary (``docs/packings.md``).
 
 Figures (packing fraction, coordination, isotropy, time) are in ``docs/packings.md`` and
 ``benchmarks/README.md`` ("packing_fabric.py").
@@ -118,7 +124,7 @@ class Compaction:
 def compact_periodic(r_min: float, r_max: float, width: float, height: float, seed: int = 0,
                      origin=(0.0, 0.0), pressure: float = PRESSURE) -> Compaction:
     """Jam discs of radii uniform in ``[r_min, r_max]`` in a periodic box of at least
-    ``width x height`` (steps 1 to 3 of the module docstring); the box is centred on the
+    ``width x height`` (steps 1 to 4 of the module docstring); the box is centred on the
     centre of ``origin + (width, height) / 2`` and slightly larger than asked (by the
     factor ``sqrt(pi / (2 sqrt 3) / fraction)``, about 1.04)."""
     where = "compaction"
