@@ -26,7 +26,14 @@ first use, so that ``import bemdem`` (and the command line's ``--help``) stays q
 
 import os as _os
 
-import numba as _numba
+# OpenMP threads that wait by sleeping, not spinning, unless the user says otherwise: a
+# spinning thread that shares a core with another process (a sweep's worker, another
+# user's job) stalls every parallel region of an explicit step, and two threads then ran
+# the bonded sheet at 6% of one thread's speed; sleeping they run at 93-107% of it
+# (benchmarks/README.md, dem_throughput.py).  Read when libgomp loads, so set first.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba as _numba  # noqa: E402
 
 # Prefer OpenMP for numba's parallel kernels: the TBB layer, where installed, slows down
 # steadily over thousands of short parallel calls, which explicit time stepping makes
