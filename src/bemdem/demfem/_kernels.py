@@ -1,5 +1,6 @@
 """Numba kernels of the DEM/FEM overlap (private; plain arrays in and out)."""
 
+import numpy as np
 from numba import njit
 
 
@@ -95,3 +96,54 @@ def boundary_operator(ids, F0, Kc, u, scale, out):
         for b in range(m2):
             f += Kc[a, b] * u[ids[b // 2], b % 2]
         out[ids[a // 2], a % 2] -= f
+
+
+@njit(cache=True)
+def project_dense(v_p, u_p, tied, ptr, idx, val, v_n, u_n, A_x, A_y, live_x, live_y, inv_mp,
+                  inv_mn, dt, f_p, f_n, g_x, g_y, mu):
+    """The Lagrange tie's velocity projection with dense inverse multiplier matrices, in
+    one call: the gaps ``g = v_p - N v_n`` (:func:`tie_gaps`), the impulses ``mu_c = A_c^-1
+    g_c`` per component (``A_x``, ``A_y`` [k, k] the inverses, rows where ``live`` is false
+    taking no gap; ``np.dot``, the BLAS ``dgemv`` that numpy's ``@`` calls, so the same
+    numbers) and :func:`apply_impulses`."""
+    k = tied.shape[0]
+    for q in range(k):
+        gx, gy = _gap(q, v_p, tied, ptr, idx, val, v_n)
+        g_x[q] = gx if live_x[q] else 0.0
+        g_y[q] = gy if live_y[q] else 0.0
+    m_x = np.dot(A_x, g_x)
+    m_y = np.dot(A_y, g_y)
+    for q in range(k):
+        mu[q, 0] = m_x[q]
+        mu[q, 1] = m_y[q]
+    apply_impulses(mu, tied, ptr, idx, val, inv_mp, inv_mn, dt, v_p, u_p, v_n, u_n, f_p, f_n)
+
+
+@njit(cache=True, inline="always")
+def _csr_matvec(ptr, idx, val, x, out):
+    """``out = A x`` for CSR ``A`` (each row summed in stored order, from zero, as scipy's
+    ``csr_matvec`` does)."""
+    for i in range(ptr.shape[0] - 1):
+        acc = 0.0
+        for q in range(ptr[i], ptr[i + 1]):
+            acc += val[q] * x[idx[q]]
+        out[i] = acc
+
+
+@njit(cache=True)
+def woodbury_solve(g, inv_mp, nf_ptr, nf_idx, nf_val, nft_ptr, nft_idx, nft_val, Cinv, out):
+    """``out = A^-1 g`` by Sherman-Morrison-Woodbury (``demfem.system._Woodbury``):
+    ``y = D_p^-1 g``, ``out = y - D_p^-1 N_f C^-1 N_f^T y`` (``D_p^-1`` is the division by
+    ``inv_mp``; ``N_f`` and ``N_f^T`` in CSR, ``C^-1`` dense, through BLAS ``dgemv`` as
+    numpy's ``@``), the arithmetic of the numpy/scipy form in its order."""
+    n = g.shape[0]
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = g[i] / inv_mp[i]
+    z = np.empty(nft_ptr.shape[0] - 1)
+    _csr_matvec(nft_ptr, nft_idx, nft_val, y, z)
+    w = np.dot(Cinv, z)
+    t = np.empty(n)
+    _csr_matvec(nf_ptr, nf_idx, nf_val, w, t)
+    for i in range(n):
+        out[i] = y[i] - t[i] / inv_mp[i]

@@ -57,7 +57,12 @@ class _Woodbury:
     (``N`` replaced by ``C = [N_x; N_y; R]`` on the node dofs) is solved the same way."""
 
     def __init__(self, inv_mp, Nf, Cinv):
-        self.inv_mp, self.Nf, self.NfT, self.Cinv = inv_mp, Nf, Nf.T.tocsr(), Cinv
+        self.inv_mp = np.ascontiguousarray(inv_mp, dtype=np.float64)
+        self.Nf, self.NfT = Nf, Nf.T.tocsr()
+        self.Cinv = np.ascontiguousarray(Cinv)
+        self.csr = tuple(np.ascontiguousarray(a) for m in (self.Nf, self.NfT)
+                         for a in (m.indptr.astype(np.int64), m.indices.astype(np.int64),
+                                   m.data.astype(np.float64)))
 
     @classmethod
     def build(cls, N, inv_mp, inv_mn):
@@ -73,8 +78,10 @@ class _Woodbury:
         return cls(inv_mp, Nf, np.linalg.inv(C.toarray()))
 
     def solve(self, g):
-        y = g / self.inv_mp
-        return y - (self.Nf @ (self.Cinv @ (self.NfT @ y))) / self.inv_mp
+        out = np.empty(len(self.inv_mp))
+        K.woodbury_solve(np.ascontiguousarray(g, dtype=np.float64), self.inv_mp, *self.csr,
+                         self.Cinv, out)
+        return out
 SERIAL_BELOW = 20_000  # particles + FE nodes below which the kernels run on one thread
 
 
@@ -229,6 +236,16 @@ class DemFemSystem:
             else:
                 self._lu.append((splu(A), dead))
         self._lu_key = key
+
+    def _dense_tie(self):
+        """``(A_x^-1, A_y^-1, live_x, live_y)`` when both components' multiplier matrices
+        are inverted densely (for :func:`~bemdem.demfem._kernels.project_dense`), else
+        None."""
+        if not all(isinstance(lu, np.ndarray) for lu, _ in self._lu):
+            return None
+        live = [np.ones(len(self.tied), np.bool_) if dead is None else ~dead
+                for _, dead in self._lu]
+        return self._lu[0][0], self._lu[1][0], live[0], live[1]
 
     def _factor_rotation(self):
         """The joint multiplier matrix of translations and rotations (see the module)."""
@@ -395,9 +412,13 @@ class DemFemSystem:
             if not any(n.startswith("rotation conditions on tied") for n in self.notes):
                 self.notes.append("rotation conditions on tied particles are left to the "
                                   "tie: their rotations follow the FE field's")
+        dense = None
         if lagrange:
             self._factor()
             gap = np.zeros((len(self.tied), 2))
+            if self.R is None:
+                dense = self._dense_tie()
+                g_x, g_y = np.zeros(len(self.tied)), np.zeros(len(self.tied))
         mu = np.empty((len(self.tied), 2))
         for k in range(n):
             s = float(load(sim.time)) if callable(load) else float(load)
@@ -418,6 +439,10 @@ class DemFemSystem:
             fem.step(1, scale=s, check_finite=False)
             if lagrange and self.R is not None:
                 self._project_rotation()
+            elif dense is not None:
+                K.project_dense(d.v, d.u, self.tied, self._ptr, self._idx, self._val, fem.v,
+                                fem.u, dense[0], dense[1], dense[2], dense[3], self._inv_mp,
+                                self._inv_mn, self.dt, self._fc_p, self._fc_n, g_x, g_y, mu)
             elif lagrange:
                 K.tie_gaps(d.v, self.tied, self._ptr, self._idx, self._val, fem.v, gap)
                 for c in range(2):

@@ -50,3 +50,39 @@ def step(u, v, mass, fix, vpres, f_ext, scale, f_int, f_add, alpha, dt):
                     f -= alpha * abs(f) * np.sign(v[i, c])
                 v[i, c] += f / mass[i] * dt
             u[i, c] += v[i, c] * dt
+
+
+@njit(parallel=True, cache=True)
+def full_step(Ke, conn, ptr, slot, f0, u, v, mass, fix, vpres, f_ext, scale, f_add, alpha,
+              dt, fe, f_int):
+    """One central-difference step of the zone in one call: :func:`element_forces`,
+    :func:`gather_nodal`, ``f_int += f0`` and :func:`step`, with the same arithmetic in
+    the same order (so the same numbers), without four dispatches from Python."""
+    ne, nen = conn.shape
+    for e in prange(ne):
+        for a in range(2 * nen):
+            acc = 0.0
+            for b in range(nen):
+                node = conn[e, b]
+                acc += Ke[e, a, 2 * b] * u[node, 0] + Ke[e, a, 2 * b + 1] * u[node, 1]
+            fe[e, a] = acc
+    for i in prange(u.shape[0]):
+        fx = 0.0
+        fy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            s = slot[k]
+            e = s // nen
+            a = s - e * nen
+            fx += fe[e, 2 * a]
+            fy += fe[e, 2 * a + 1]
+        f_int[i, 0] = fx + f0[i, 0]
+        f_int[i, 1] = fy + f0[i, 1]
+        for c in range(2):
+            if fix[i, c]:
+                v[i, c] = vpres[i, c]
+            else:
+                f = scale * f_ext[i, c] - f_int[i, c] + f_add[i, c]
+                if alpha > 0.0:
+                    f -= alpha * abs(f) * np.sign(v[i, c])
+                v[i, c] += f / mass[i] * dt
+            u[i, c] += v[i, c] * dt

@@ -316,12 +316,11 @@ class FemModel:
         SolverError
             A non-finite displacement after the steps (``check_finite`` true).
         """
+        conn = self.mesh.elements
         for _ in range(n):
-            K.element_forces(self.Ke, self.mesh.elements, self.u, self._fe)
-            K.gather_nodal(self._fe, self._ptr, self._slot, self.f_int)
-            self.f_int += self.f0
-            K.step(self.u, self.v, self.mass, self.fix, self.vpres, self.f_ext, scale,
-                   self.f_int, self.f_add, self.alpha, self.dt)
+            K.full_step(self.Ke, conn, self._ptr, self._slot, self.f0, self.u, self.v,
+                        self.mass, self.fix, self.vpres, self.f_ext, float(scale), self.f_add,
+                        float(self.alpha), float(self.dt), self._fe, self.f_int)
             self.time += self.dt
         if check_finite and not np.all(np.isfinite(self.u)):
             node = int(np.flatnonzero(~np.isfinite(self.u).all(axis=1))[0])
