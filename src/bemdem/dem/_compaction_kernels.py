@@ -16,6 +16,17 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def _periodic_cell(a, n, length):
+    """Cell index ``a`` wrapped into ``[0, n)`` and the image shift it takes (``-length``,
+    0 or ``length``)."""
+    if a < 0:
+        return a + n, -length
+    if a >= n:
+        return a - n, length
+    return a, 0.0
+
+
 @njit(cache=True)
 def verlet_pairs(pos, rad, g, Lx, Ly, ncx, ncy, skin):
     """Pairs ``i < j`` at centre distance below ``g (r_i + r_j) + skin`` (minimum image).
@@ -65,23 +76,9 @@ def verlet_pairs(pos, rad, g, Lx, Ly, ncx, ncy, skin):
             xi = pos[i, 0]
             yi = pos[i, 1]
             for dyc in range(-1, 2):
-                b = cy[i] + dyc
-                oy = 0.0
-                if b < 0:
-                    b += ncy
-                    oy = -Ly
-                elif b >= ncy:
-                    b -= ncy
-                    oy = Ly
+                b, oy = _periodic_cell(cy[i] + dyc, ncy, Ly)
                 for dxc in range(-1, 2):
-                    a = cx[i] + dxc
-                    ox = 0.0
-                    if a < 0:
-                        a += ncx
-                        ox = -Lx
-                    elif a >= ncx:
-                        a -= ncx
-                        ox = Lx
+                    a, ox = _periodic_cell(cx[i] + dxc, ncx, Lx)
                     c = b * ncx + a
                     for q in range(start[c], start[c + 1]):
                         j = items[q]
