@@ -27,6 +27,14 @@ def _periodic_cell(a, n, length):
     return a, 0.0
 
 
+@njit(cache=True, inline="always")
+def _branch(pos, pi, pj, sx, sy, k):
+    """Pair ``k``'s discs and the branch from i to j's nearest image."""
+    i = pi[k]
+    j = pj[k]
+    return i, j, pos[j, 0] + sx[k] - pos[i, 0], pos[j, 1] + sy[k] - pos[i, 1]
+
+
 @njit(cache=True)
 def verlet_pairs(pos, rad, g, Lx, Ly, ncx, ncy, skin):
     """Pairs ``i < j`` at centre distance below ``g (r_i + r_j) + skin`` (minimum image).
@@ -38,26 +46,7 @@ def verlet_pairs(pos, rad, g, Lx, Ly, ncx, ncy, skin):
     nearest ``x_i``).
     """
     n = pos.shape[0]
-    hx = Lx / ncx
-    hy = Ly / ncy
-    nc = ncx * ncy
-    cx = np.empty(n, np.int64)
-    cy = np.empty(n, np.int64)
-    start = np.zeros(nc + 1, np.int64)
-    for i in range(n):
-        a = min(int(pos[i, 0] / hx), ncx - 1)
-        b = min(int(pos[i, 1] / hy), ncy - 1)
-        cx[i] = a
-        cy[i] = b
-        start[b * ncx + a + 1] += 1
-    for c in range(nc):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    items = np.empty(n, np.int64)
-    for i in range(n):
-        c = cy[i] * ncx + cx[i]
-        items[fill[c]] = i
-        fill[c] += 1
+    start, items, cx, cy = _cells_of(pos, Lx, Ly, ncx, ncy)
     count = np.zeros(n + 1, np.int64)
     pi = np.empty(0, np.int64)
     pj = np.empty(0, np.int64)
@@ -110,10 +99,7 @@ def forces(pos, rad, g, pi, pj, sx, sy, F):
     ncont = 0
     maxov = 0.0
     for k in range(pi.shape[0]):
-        i = pi[k]
-        j = pj[k]
-        dx = pos[j, 0] + sx[k] - pos[i, 0]
-        dy = pos[j, 1] + sy[k] - pos[i, 1]
+        i, j, dx, dy = _branch(pos, pi, pj, sx, sy, k)
         s = g * (rad[i] + rad[j])
         d2 = dx * dx + dy * dy
         if d2 >= s * s:
@@ -313,10 +299,7 @@ def min_ratio(pos, rad, pi, pj, sx, sy):
     """``min_c d_c / (r_i + r_j)`` over the pairs; 1e300 without pairs."""
     m = 1e300
     for k in range(pi.shape[0]):
-        i = pi[k]
-        j = pj[k]
-        dx = pos[j, 0] + sx[k] - pos[i, 0]
-        dy = pos[j, 1] + sy[k] - pos[i, 1]
+        i, j, dx, dy = _branch(pos, pi, pj, sx, sy, k)
         q = np.sqrt(dx * dx + dy * dy) / (rad[i] + rad[j])
         if q < m:
             m = q
