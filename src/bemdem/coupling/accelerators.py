@@ -255,9 +255,7 @@ class IQNILS:
     initial_relaxation : float, optional
         Relaxation factor of an iteration without columns, ``0 < . <= 1`` (default 0.1).
     reuse : int, optional
-        Number of previous load steps whose columns are kept (default 1: on the staged
-        tunnel it took the least time both elastic and cracking, where 3 misled the
-        cracking stages; ``benchmarks/stage_iterations.py``).
+        Number of previous load steps whose columns are kept (default 0).
     filter_eps : float, optional
         QR1 filter threshold, ``0 <= filter_eps < 1`` (default ``1e-8``).
     max_columns : int or None, optional
@@ -270,7 +268,7 @@ class IQNILS:
     def __init__(
         self,
         initial_relaxation: float = 0.1,
-        reuse: int = 1,
+        reuse: int = 0,
         filter_eps: float = 1e-8,
         max_columns: int | None = None,
     ):

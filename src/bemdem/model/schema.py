@@ -892,7 +892,7 @@ class IqnIlsAccelerator(_Strict):
     type: Literal["iqn-ils"] = Field(description="Accelerator type.")
     initial_relaxation: Number = Field(
         default=0.1, gt=0, le=1, description="Relaxation without columns, 0 < . <= 1.")
-    reuse: Count = Field(default=1, ge=0, description="Load steps whose columns are kept.")
+    reuse: Count = Field(default=0, ge=0, description="Load steps whose columns are kept.")
     filter_eps: Number = Field(default=1e-8, ge=0, lt=1,
                                description="QR1 filter threshold, 0 <= . < 1.")
     max_columns: Count | None = Field(default=None, ge=1,
