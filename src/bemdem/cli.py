@@ -405,8 +405,11 @@ def calibrate(
         return
     if plane not in ("strain", "stress"):
         raise ModelError(f"--plane must be strain or stress (got {plane!r})")
-    if generator not in ("front", "compaction"):
-        raise ModelError(f"--generator must be front or compaction (got {generator!r})")
+    from bemdem.dem.packing import GENERATORS
+
+    if generator not in GENERATORS:
+        raise ModelError(f"--generator must be one of {', '.join(GENERATORS)} "
+                         f"(got {generator!r})")
     c = run_calibration(packing, E, nu, thickness, plane, r_min, r_max, seed,
                         generator=generator)
     table = Table(title=f"calibration of a {packing} packing ({c.method}, plane {plane})")

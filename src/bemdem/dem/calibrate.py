@@ -395,11 +395,11 @@ def bending_ratio(radii, pairs, joint: tuple[int, float] | None):
     :meth:`~bemdem.dem.bonds.FlatJoint.bending_stiffness`); None without a joint."""
     if joint is None:
         return None
-    n, w = int(joint[0]), float(joint[1])
-    r = np.asarray(radii, float)
+    from bemdem.dem.bonds import FlatJoint
+
     pairs = np.asarray(pairs, np.int64)
-    h = w * np.minimum(r[pairs[:, 0]], r[pairs[:, 1]])
-    return h * h * (1.0 - 1.0 / n**2) / 3.0
+    face = FlatJoint.intact(0, int(joint[0]), float(joint[1]))
+    return face.bending_stiffness(1.0, np.asarray(radii, float), pairs[:, 0], pairs[:, 1])
 
 
 SMALL_KT = 0.05

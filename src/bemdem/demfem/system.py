@@ -58,9 +58,9 @@ class _Woodbury:
 
     def __init__(self, inv_mp, Nf, Cinv):
         self.inv_mp = np.ascontiguousarray(inv_mp, dtype=np.float64)
-        self.Nf, self.NfT = Nf, Nf.T.tocsr()
         self.Cinv = np.ascontiguousarray(Cinv)
-        self.csr = tuple(np.ascontiguousarray(a) for m in (self.Nf, self.NfT)
+        # N_f and N_f^T as the kernel's CSR arrays (indptr, indices, data each)
+        self.csr = tuple(np.ascontiguousarray(a) for m in (Nf, Nf.T.tocsr())
                          for a in (m.indptr.astype(np.int64), m.indices.astype(np.int64),
                                    m.data.astype(np.float64)))
 
@@ -239,7 +239,7 @@ class DemFemSystem:
 
     def _dense_tie(self):
         """``(A_x^-1, A_y^-1, live_x, live_y)`` when both components' multiplier matrices
-        are inverted densely (for :func:`~bemdem.demfem._kernels.project_dense`), else
+        are inverted densely (for ``project_dense`` in ``demfem/_kernels.py``), else
         None."""
         if not all(isinstance(lu, np.ndarray) for lu, _ in self._lu):
             return None

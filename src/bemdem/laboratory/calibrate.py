@@ -274,8 +274,7 @@ def calibrate_strengths(model, subdomain: str, *, ucs: float | None = None,
                 ratio_bounds=ratio_bounds, threads=1, progress=progress, client=conn.client,
                 size_check=size_check)
     search = _Search(m, subdomain, prefix, ucs_t, bts_t, seeds, width, threads, tolerance,
-                     max_evaluations, progress, (lo_q, hi_q))
-    search.client = client
+                     max_evaluations, progress, (lo_q, hi_q), client)
     # starting point: the model's strengths, else BTS-sized bonds at c = 3 sigma_t
     if all(v not in (None, "auto") for v in (spec.tensile_strength, spec.shear_strength)):
         search.scale = float(spec.tensile_strength)
@@ -408,7 +407,7 @@ class _Search:
     """
 
     def __init__(self, m, subdomain, prefix, ucs_t, bts_t, seeds, width, threads, tolerance,
-                 max_evaluations, progress, bounds):
+                 max_evaluations, progress, bounds, client=None):
         self.m, self.subdomain, self.prefix = m, subdomain, prefix
         self.ucs_t, self.bts_t, self.r_t = ucs_t, bts_t, ucs_t / bts_t
         self.seeds, self.width, self.threads = seeds, width, threads
@@ -420,7 +419,7 @@ class _Search:
         self.runs = 0
         self.cache: dict[float, dict] = {}
         self.scale = 0.0
-        self.client = None
+        self.client = client
 
     def run_tests(self, args: list[tuple]) -> list[dict]:
         """:func:`lab_test` of each argument tuple, here or on the Dask client."""
